@@ -1,0 +1,87 @@
+cmake_minimum_required(VERSION 3.16)
+project(mlg_stereo VERSION 0.1.0 LANGUAGES CXX)
+
+# The core (network, weights, training) needs libtorch only; image I/O, SGBM, geometry and the `infer`
+# command need OpenCV; the nodelet needs catkin. Each layer is built when its dependencies are found, so a
+# GPU machine with only libtorch still builds the network, its tools and their tests.
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(MLG_STEREO_WITH_ROS "Build the ROS 1 nodelet when catkin is found" ON)
+option(MLG_STEREO_BUILD_TESTS "Build the unit tests" ON)
+
+find_package(Torch REQUIRED)
+find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d)
+find_package(Threads REQUIRED)
+
+set(MLG_WITH_ROS OFF)
+if(MLG_STEREO_WITH_ROS)
+  include(cmake/ros_prelude.cmake)   # find_package(catkin ...), dynamic reconfigure, catkin_package()
+endif()
+
+set(MLG_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+# Directories searched at run time for config/ and models/ (source tree first, then the install prefix).
+set(MLG_SHARE_DIRS "${CMAKE_CURRENT_SOURCE_DIR};${CMAKE_INSTALL_PREFIX}/share/mlg_stereo")
+
+function(mlg_library name)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_library(${name} STATIC ${A_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_compile_options(${name} PRIVATE ${MLG_WARNINGS})
+  target_compile_definitions(${name} PRIVATE MLG_SHARE_DIRS="${MLG_SHARE_DIRS}")
+  target_link_libraries(${name} PUBLIC ${A_LIBS})
+  # Parsing torch/torch.h costs ~15 s per translation unit; a precompiled header makes that once per target.
+  target_precompile_headers(${name} PRIVATE <torch/torch.h>)
+endfunction()
+
+file(GLOB_RECURSE WEIGHTS_SOURCES CONFIGURE_DEPENDS src/common/*.cpp src/weights/*.cpp)
+file(GLOB_RECURSE NETWORK_SOURCES CONFIGURE_DEPENDS src/network/*.cpp)
+
+# libtorch only: JSON, safetensors, torch.save reader, DINOv2 import, strict state-dict loading.
+mlg_library(mlg_stereo_weights SOURCES ${WEIGHTS_SOURCES} LIBS ${TORCH_LIBRARIES} Threads::Threads)
+# libtorch only: the MLG-Stereo network modules and the model.
+mlg_library(mlg_stereo_net SOURCES ${NETWORK_SOURCES} LIBS mlg_stereo_weights)
+
+if(OpenCV_FOUND)
+  file(GLOB_RECURSE CORE_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/geometry/*.cpp src/matchers/*.cpp)
+  # Everything a user of the library needs: images in, disparity/depth/points out, all backends.
+  mlg_library(mlg_stereo_core SOURCES ${CORE_SOURCES} LIBS mlg_stereo_net ${OpenCV_LIBS})
+  target_include_directories(mlg_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+  set(MLG_CLI_LIB mlg_stereo_core)
+  target_compile_definitions(mlg_stereo_core PUBLIC MLG_STEREO_HAVE_OPENCV=1)
+else()
+  message(STATUS "OpenCV not found: building the network and its tools without image I/O, SGBM and infer")
+  set(MLG_CLI_LIB mlg_stereo_net)
+endif()
+
+file(GLOB_RECURSE CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
+if(NOT OpenCV_FOUND)
+  list(FILTER CLI_SOURCES EXCLUDE REGEX ".*/(infer|eval)_command\\.cpp$")
+endif()
+add_executable(mlg_stereo_cli ${CLI_SOURCES})
+set_target_properties(mlg_stereo_cli PROPERTIES OUTPUT_NAME mlg_stereo)
+target_compile_options(mlg_stereo_cli PRIVATE ${MLG_WARNINGS})
+target_link_libraries(mlg_stereo_cli PRIVATE ${MLG_CLI_LIB})
+target_precompile_headers(mlg_stereo_cli PRIVATE <torch/torch.h>)
+if(MLG_WITH_ROS)
+  # rosrun finds executables in the package's libexec folder.
+  set_target_properties(mlg_stereo_cli PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+else()
+  set_target_properties(mlg_stereo_cli PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+endif()
+
+if(MLG_WITH_ROS)
+  include(cmake/ros_targets.cmake)
+endif()
+
+if(MLG_STEREO_BUILD_TESTS)
+  enable_testing()
+  include(cmake/tests.cmake)
+endif()
+
+install(TARGETS mlg_stereo_cli RUNTIME DESTINATION bin)
+install(DIRECTORY config models DESTINATION share/mlg_stereo)

@@ -1,0 +1,40 @@
+# One gtest executable per area so that building one area's tests does not compile the others.
+find_package(GTest REQUIRED)
+
+# Where tests find ../shared/data (absent on a fresh clone: tests that need it skip and say so).
+get_filename_component(MLG_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" ABSOLUTE)
+
+function(mlg_test name)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${A_SOURCES})
+  target_compile_options(${name} PRIVATE ${MLG_WARNINGS})
+  target_compile_definitions(${name} PRIVATE
+    MLG_SHARED_DIR="${MLG_SHARED_DIR}" MLG_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    MLG_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  target_link_libraries(${name} PRIVATE ${A_LIBS} GTest::gtest GTest::gtest_main)
+  target_precompile_headers(${name} PRIVATE <torch/torch.h>)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+endfunction()
+
+file(GLOB WEIGHTS_TESTS CONFIGURE_DEPENDS test/unit/weights/*.cpp)
+if(WEIGHTS_TESTS)
+  mlg_test(test_weights SOURCES ${WEIGHTS_TESTS} LIBS mlg_stereo_weights)
+endif()
+file(GLOB NETWORK_TESTS CONFIGURE_DEPENDS test/unit/network/*.cpp)
+if(NETWORK_TESTS)
+  mlg_test(test_network SOURCES ${NETWORK_TESTS} LIBS mlg_stereo_net)
+endif()
+if(OpenCV_FOUND)
+  file(GLOB CORE_TESTS CONFIGURE_DEPENDS test/unit/core/*.cpp)
+  if(CORE_TESTS)
+    mlg_test(test_core SOURCES ${CORE_TESTS} LIBS mlg_stereo_core)
+  endif()
+endif()
+file(GLOB CLI_TESTS CONFIGURE_DEPENDS test/unit/cli/*.cpp)
+if(CLI_TESTS)
+  mlg_test(test_cli SOURCES ${CLI_TESTS} LIBS ${MLG_CLI_LIB})
+  add_dependencies(test_cli mlg_stereo_cli)
+  target_compile_definitions(test_cli PRIVATE MLG_CLI_PATH="$<TARGET_FILE:mlg_stereo_cli>")
+endif()

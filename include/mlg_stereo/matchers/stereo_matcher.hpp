@@ -1,0 +1,50 @@
+// The one interface every disparity backend (mlg, sgbm, torchscript) implements. It deliberately has no
+// libtorch types so that the ROS layer and the command line compile without torch headers.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace mlg_stereo {
+
+// Per-call settings. Changing them never reloads weights.
+struct MatchOptions {
+  int iterations = 32;      // refinement iterations (iterative backends only), 1..64
+  int max_disparity = 192;  // search range in input pixels; backends round/clamp it and report what they used
+};
+
+struct MatchResult {
+  cv::Mat disparity;   // CV_32FC1, left view, input size; NaN where the backend has no estimate
+  cv::Mat confidence;  // CV_32FC1 in [0, 1], same size, or empty when the backend has none
+  int max_disparity_used = 0;                 // after rounding and clamping
+  int iterations_used = 0;                    // 0 for non-iterative backends
+  std::map<std::string, double> stage_ms;     // wall time per stage, for diagnostics and benchmarks
+};
+
+// How to build a matcher. Only the fields that the backend needs are read.
+struct MatcherSpec {
+  std::string backend = "mlg";     // mlg | sgbm | torchscript
+  std::string model;               // weights file (mlg: .safetensors; torchscript: .pt); empty = default
+  std::string config;              // mlg only: configuration name for random weights (plumbing, speed checks)
+  std::string device = "cpu";      // cpu | cuda | cuda:N
+  std::string precision = "fp32";  // fp32 | fp16 | bf16
+  int num_threads = 0;             // 0 = all cores
+};
+
+class StereoMatcher {
+ public:
+  virtual ~StereoMatcher() = default;
+  virtual std::string name() const = 0;
+  // left, right: CV_8UC1, CV_8UC3 (BGR), CV_16UC1 or CV_8UC4 (BGRA), same size. Throws std::invalid_argument
+  // on inputs it cannot use, std::runtime_error on failures of the backend.
+  virtual MatchResult match(const cv::Mat& left, const cv::Mat& right, const MatchOptions& options) = 0;
+};
+
+// Builds the backend named by spec.backend. Throws std::runtime_error naming the file or value at fault, so
+// that a node fails at start rather than on its first frame.
+std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec);
+
+}  // namespace mlg_stereo
