@@ -18,13 +18,14 @@
   <depend>image_transport</depend>
   <depend>message_filters</depend>
   <depend>cv_bridge</depend>
-  <depend>image_geometry</depend>
   <depend>sensor_msgs</depend>
+  <depend>std_msgs</depend>
   <depend>stereo_msgs</depend>
   <depend>dynamic_reconfigure</depend>
   <depend>diagnostic_updater</depend>
   <test_depend>rostest</test_depend>
-  <test_depend>rosbag</test_depend>
+  <exec_depend>rosbag</exec_depend>
+  <test_depend>diagnostic_msgs</test_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>

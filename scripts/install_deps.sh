@@ -12,4 +12,7 @@ $SUDO apt-get install -y -qq --no-install-recommends \
   libimage-transport-dev libmessage-filters-dev libimage-geometry-dev libstereo-msgs-dev \
   libdynamic-reconfigure-config-init-mutex-dev libdiagnostic-updater-dev librosbag-dev \
   ros-core python3-rostest librostest-dev python3-sensor-msgs python3-rosbag python3-dynamic-reconfigure \
-  ros-stereo-image-proc python3-numpy python3-opencv >/dev/null
+  ros-stereo-image-proc python3-numpy python3-opencv \
+  rosbash python3-stereo-msgs python3-diagnostic-msgs opencv-doc >/dev/null
+# rosbash: rosrun; python3-stereo-msgs, python3-diagnostic-msgs: the rostest nodes; opencv-doc: the demo's
+# sample pair (aloeL.jpg/aloeR.jpg). rviz (optional, large) only for demo.launch/replay.launch rviz:=true.

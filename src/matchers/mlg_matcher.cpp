@@ -1,12 +1,120 @@
-// Temporary until the network lands: the mlg backend reports that it is not available yet.
 #include "mlg_stereo/matchers/mlg_matcher.hpp"
 
+#include <cstring>
+#include <iostream>
 #include <stdexcept>
+#include <thread>
+
+#include <opencv2/imgproc.hpp>
+
+#include "mlg_stereo/model/model_file.hpp"
+#include "mlg_stereo/network/stage_timer.hpp"
 
 namespace mlg_stereo {
+namespace {
 
-std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec&) {
-  throw std::runtime_error("mlg backend: not built yet");
+torch::Device parse_device(const std::string& name) {
+  if (name == "cpu") return torch::kCPU;
+  if (name.rfind("cuda", 0) != 0) throw std::runtime_error("device '" + name + "': expected cpu, cuda or cuda:N");
+  if (!torch::cuda::is_available()) {
+    throw std::runtime_error("device '" + name + "': this libtorch has no CUDA support or no GPU is visible");
+  }
+  return torch::Device(name);
+}
+
+torch::ScalarType parse_precision(const std::string& name, const torch::Device& device) {
+  if (name == "fp32") return torch::kFloat32;
+  if (name != "fp16" && name != "bf16") throw std::runtime_error("precision '" + name + "': expected fp32, fp16 or bf16");
+  if (!device.is_cuda()) throw std::runtime_error("precision '" + name + "' needs a CUDA device; use fp32 on the CPU");
+  return name == "fp16" ? torch::kFloat16 : torch::kBFloat16;
+}
+
+// Any supported cv::Mat -> 1 x 3 x H x W float RGB in [0, 255] (mono replicated, 16-bit scaled down).
+torch::Tensor to_rgb_tensor(const cv::Mat& image, const char* which) {
+  cv::Mat rgb;
+  switch (image.type()) {
+    case CV_8UC1: cv::cvtColor(image, rgb, cv::COLOR_GRAY2RGB); break;
+    case CV_8UC3: cv::cvtColor(image, rgb, cv::COLOR_BGR2RGB); break;
+    case CV_8UC4: cv::cvtColor(image, rgb, cv::COLOR_BGRA2RGB); break;
+    case CV_16UC1: {
+      cv::Mat eight;
+      image.convertTo(eight, CV_8U, 1.0 / 257.0);
+      cv::cvtColor(eight, rgb, cv::COLOR_GRAY2RGB);
+      break;
+    }
+    default:
+      throw std::invalid_argument(std::string("mlg: ") + which + " image has unsupported type " +
+                                  std::to_string(image.type()) + " (expected 8UC1, 8UC3, 8UC4 or 16UC1)");
+  }
+  auto t = torch::from_blob(rgb.data, {rgb.rows, rgb.cols, 3}, torch::kUInt8).clone();  // H x W x 3
+  return t.permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat32);
+}
+
+class MlgMatcher : public StereoMatcher {
+ public:
+  MlgMatcher(MlgStereo model, torch::Device device, torch::ScalarType dtype, std::string label)
+      : model_(std::move(model)), device_(device), dtype_(dtype), label_(std::move(label)) {
+    model_->to(device_, dtype_);
+    model_->eval();
+  }
+
+  std::string name() const override { return "mlg (" + label_ + ")"; }
+
+  MatchResult match(const cv::Mat& left, const cv::Mat& right, const MatchOptions& options) override {
+    if (left.empty() || right.empty()) throw std::invalid_argument("mlg: empty input image");
+    if (left.size() != right.size()) {
+      throw std::invalid_argument("mlg: left " + std::to_string(left.cols) + "x" + std::to_string(left.rows) +
+                                  " and right " + std::to_string(right.cols) + "x" + std::to_string(right.rows) +
+                                  " differ in size");
+    }
+    if (left.cols < 64 || left.rows < 64) throw std::invalid_argument("mlg: images must be at least 64x64");
+    RunSettings settings;
+    settings.iterations = options.iterations;
+    settings.max_disparity = options.max_disparity;
+    validate_run_settings(settings);
+
+    torch::InferenceMode guard;
+    StageTimer timer(device_);
+    auto l = to_rgb_tensor(left, "left").to(device_, dtype_);
+    auto r = to_rgb_tensor(right, "right").to(device_, dtype_);
+    timer.mark("upload");
+    auto out = model_->forward(l, r, settings, &timer);
+    auto disp = out.disparity.to(torch::kCPU, torch::kFloat32).contiguous();  // 1 x 1 x H x W
+    timer.mark("download");
+
+    MatchResult result;
+    result.disparity = cv::Mat(left.rows, left.cols, CV_32FC1);
+    std::memcpy(result.disparity.data, disp.data_ptr<float>(), sizeof(float) * disp.numel());
+    result.max_disparity_used = static_cast<int>(out.max_disparity_used);
+    result.iterations_used = static_cast<int>(settings.iterations);
+    result.stage_ms = timer.stages_ms();
+    return result;
+  }
+
+ private:
+  MlgStereo model_;
+  torch::Device device_;
+  torch::ScalarType dtype_;
+  std::string label_;
+};
+
+}  // namespace
+
+std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
+  const auto device = parse_device(spec.device);
+  const auto dtype = parse_precision(spec.precision, device);
+  const int threads = spec.num_threads > 0 ? spec.num_threads : static_cast<int>(std::thread::hardware_concurrency());
+  // libtorch reported one thread on this 2-core machine: set it explicitly.
+  torch::set_num_threads(std::max(1, threads));
+  if (!spec.model.empty()) {
+    auto loaded = load_model(spec.model);
+    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model);
+  }
+  if (spec.config.empty()) throw std::runtime_error("mlg: no model file and no configuration given");
+  std::cerr << "warning: mlg backend runs configuration '" << spec.config
+            << "' with RANDOM weights: the output is not depth (plumbing and speed checks only)\n";
+  return std::make_unique<MlgMatcher>(create_model(load_builtin_config(spec.config)), device, dtype,
+                                      spec.config + ", random weights");
 }
 
 }  // namespace mlg_stereo

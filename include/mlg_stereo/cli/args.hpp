@@ -1,0 +1,67 @@
+// A small command-line option parser: "--key value", "--key=value", repeatable keys, flags, and errors that
+// name the option. Value checks (ranges, numbers) are separate from parsing so that a command can tell
+// usage errors (exit 2) from bad values (exit 1).
+#pragma once
+
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace mlg_stereo {
+namespace cli {
+
+// Malformed command line: unknown option, missing value, repeated option, missing required option.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// A well-formed option whose value is unacceptable (not a number, out of range).
+struct ValueError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct OptionSpec {
+  std::string name;          // without the leading "--"
+  std::string metavar;       // empty for flags
+  std::string help;
+  bool repeatable = false;   // may be given more than once (values accumulate)
+
+  bool is_flag() const { return metavar.empty(); }
+};
+
+class ParsedArgs {
+ public:
+  bool has(const std::string& name) const { return values_.count(name) != 0; }
+  bool flag(const std::string& name) const { return has(name); }
+  // The last value given, or `fallback` when the option is absent.
+  std::string value(const std::string& name, const std::string& fallback = "") const;
+  const std::vector<std::string>& values(const std::string& name) const;
+  // Throw ValueError naming "--name" when the value is not a number or lies outside [lo, hi].
+  int int_value(const std::string& name, int fallback, int lo, int hi) const;
+  double double_value(const std::string& name, double fallback) const;
+  // Throws UsageError naming the first of `names` that is absent.
+  void require(const std::vector<std::string>& names) const;
+
+  std::vector<std::string> positional;
+
+ private:
+  friend class ArgParser;
+  std::map<std::string, std::vector<std::string>> values_;
+};
+
+class ArgParser {
+ public:
+  explicit ArgParser(std::vector<OptionSpec> options) : options_(std::move(options)) {}
+  // Parses args (the program and command names already removed). "--" ends the options. Throws UsageError.
+  ParsedArgs parse(const std::vector<std::string>& args) const;
+  // One line per option: "  --name METAVAR  help".
+  std::string help() const;
+
+ private:
+  const OptionSpec* find(const std::string& name) const;
+  std::vector<OptionSpec> options_;
+};
+
+}  // namespace cli
+}  // namespace mlg_stereo

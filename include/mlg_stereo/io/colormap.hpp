@@ -1,0 +1,15 @@
+// False-colour rendering of disparity maps for viewing (turbo ramp: near = red, far = blue).
+#pragma once
+
+#include <opencv2/core.hpp>
+
+namespace mlg_stereo {
+
+// Robust maximum of the finite values: the given quantile (0..1] of the finite disparities; 0 when none.
+double robust_max(const cv::Mat& disparity, double quantile = 0.99);
+
+// disparity: CV_32FC1. Returns CV_8UC3 (BGR): 0..max_value mapped onto the turbo ramp (values outside are
+// clamped), NaN/inf black. max_value <= 0 uses robust_max(disparity), so one outlier does not darken the image.
+cv::Mat colorize_disparity(const cv::Mat& disparity, double max_value = 0.0);
+
+}  // namespace mlg_stereo

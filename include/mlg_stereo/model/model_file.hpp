@@ -1,0 +1,40 @@
+// One .safetensors file is one runnable model: the weights plus the configuration in the metadata.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+
+#include "mlg_stereo/network/mlg_stereo_model.hpp"
+
+namespace mlg_stereo {
+
+// Metadata keys written into every model file.
+constexpr const char* kMetaFormat = "format";              // "mlg_stereo"
+constexpr const char* kMetaFormatVersion = "format_version";  // "1"
+constexpr const char* kMetaConfig = "config";              // model_config_to_json()
+
+// A model with random weights (seeded, so runs are reproducible).
+MlgStereo create_model(const ModelConfig& config, uint64_t seed = 0);
+
+// Writes weights and buffers (BatchNorm statistics included) of `model`, and its configuration.
+void save_model(const std::string& path, MlgStereo& model, const std::map<std::string, std::string>& metadata = {});
+
+struct LoadedModel {
+  MlgStereo model{nullptr};
+  std::map<std::string, std::string> metadata;
+};
+
+// Strict: a missing, unexpected or wrongly shaped tensor is an error listing them by name. Errors start
+// with the path.
+LoadedModel load_model(const std::string& path);
+
+// Puts a DINOv2 backbone (official torch.save or Hugging Face layout) into the model's ViT, checking that
+// its size matches the configuration. Position embeddings keep their 37x37 table and are interpolated at
+// run time (cached per grid).
+void import_dinov2_backbone(MlgStereo& model, const std::string& checkpoint_path);
+
+// Parameter count per paper module (backbone, fusion, heads, stem+spx, LCV, GCV, LGRU) and in total.
+std::map<std::string, int64_t> parameter_breakdown(MlgStereo& model);
+
+}  // namespace mlg_stereo

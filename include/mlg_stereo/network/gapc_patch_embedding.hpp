@@ -1,0 +1,27 @@
+// 1-D patch embedding of one pixel's GAPC row (architecture.md 3.4, after FlowFormer's PatchEmbed): strided
+// convs along disparity, a sine encoding of each token's disparity concatenated, FFN_coord and LayerNorm.
+#pragma once
+
+#include <torch/torch.h>
+
+#include "mlg_stereo/network/model_config.hpp"
+
+namespace mlg_stereo {
+
+// s_p: disparities per token, fixed per checkpoint (log2(s_p) convs). ModelConfig has no field for it yet.
+constexpr int64_t kGapcPatchStride = 8;
+
+class GapcPatchEmbeddingImpl : public torch::nn::Module {
+ public:
+  explicit GapcPatchEmbeddingImpl(const ModelConfig& config, int64_t patch_stride = kGapcPatchStride);
+  // sequences: N x G x Z (Z disparities; zero-padded to a multiple of s_p) -> tokens N x T x 2Ce, T = Z / s_p.
+  torch::Tensor forward(const torch::Tensor& sequences);
+
+  torch::nn::Sequential proj{nullptr};       // Conv1d k6 s2 p2, widths G -> .. -> Ce/2 -> Ce, ReLU between
+  torch::nn::Sequential ffn_coord{nullptr};  // 1x1 2Ce -> 2Ce, ReLU, 1x1 2Ce -> 2Ce
+  torch::nn::LayerNorm norm{nullptr};        // 2Ce
+  int64_t patch_stride, embed_dim;
+};
+TORCH_MODULE(GapcPatchEmbedding);
+
+}  // namespace mlg_stereo

@@ -1,0 +1,65 @@
+// The whole MLG-Stereo network: MGFN -> LGCV -> initial disparity -> LGRU iterations -> full resolution.
+#pragma once
+
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "mlg_stereo/network/local_global_cost_volume.hpp"
+#include "mlg_stereo/network/local_global_recurrent_unit.hpp"
+#include "mlg_stereo/network/model_config.hpp"
+#include "mlg_stereo/network/multi_granularity_feature_network.hpp"
+#include "mlg_stereo/network/stage_timer.hpp"
+
+namespace mlg_stereo {
+
+// Chosen per call; none of these needs other weights.
+struct RunSettings {
+  int64_t iterations = 32;        // 1..64
+  int64_t max_disparity = 192;    // multiple of 32 up to 768, clamped to what the width allows
+  bool training_outputs = false;  // also return the upsampled initial disparity and every iteration
+};
+
+struct MlgStereoOutput {
+  torch::Tensor disparity;                 // B x 1 x H0 x W0, input pixels, left view
+  torch::Tensor initial;                   // training_outputs: upsampled d0, B x 1 x H0 x W0
+  std::vector<torch::Tensor> iterations;   // training_outputs: each iteration upsampled, B x 1 x H0 x W0
+  int64_t max_disparity_used = 0;          // 4 * D4 after clamping
+};
+
+// Inputs are padded to multiples of 32 with replicate padding split evenly between the sides (IGEV's
+// InputPadder) and the output is cropped back.
+struct Padding {
+  int64_t top = 0, bottom = 0, left = 0, right = 0;
+  static Padding to_multiple(int64_t height, int64_t width, int64_t multiple);
+  torch::Tensor pad(const torch::Tensor& x) const;
+  torch::Tensor unpad(const torch::Tensor& x) const;
+};
+
+// D4 for a requested max_disparity at a padded width: min(max_disparity / 4, W / 4), rounded down to a
+// multiple of 8 (the hourglass halves the disparity axis three times), at least 8.
+int64_t disparity_bins(int64_t max_disparity, int64_t padded_width);
+
+class MlgStereoImpl : public torch::nn::Module {
+ public:
+  explicit MlgStereoImpl(const ModelConfig& config);
+
+  // left, right: B x 3 x H0 x W0 RGB in [0, 255], H0, W0 >= 64. Throws c10::Error / std::invalid_argument
+  // on bad shapes or settings.
+  MlgStereoOutput forward(const torch::Tensor& left, const torch::Tensor& right, const RunSettings& settings,
+                          StageTimer* timer = nullptr);
+
+  const ModelConfig& config() const { return config_; }
+
+  MultiGranularityFeatureNetwork feature_network{nullptr};
+  LocalGlobalCostVolume cost_volume{nullptr};
+  LocalGlobalRecurrentUnit recurrent_unit{nullptr};
+
+ private:
+  ModelConfig config_;
+};
+TORCH_MODULE(MlgStereo);
+
+void validate_run_settings(const RunSettings& settings);
+
+}  // namespace mlg_stereo

@@ -1,0 +1,33 @@
+// LGRU motion encoder (architecture.md 5.2 step 5): IGEV's BasicMotionEncoder with the correlation input
+// widened to the guidance output plus the raw lookup, [E_k, L_k].
+#pragma once
+
+#include <cstdint>
+
+#include <torch/torch.h>
+
+#include "mlg_stereo/network/model_config.hpp"
+
+namespace mlg_stereo {
+
+class MotionEncoderImpl : public torch::nn::Module {
+ public:
+  static constexpr int64_t kBranchChannels = 64;   // IGEV: width of the correlation and disparity paths
+  static constexpr int64_t kOutputChannels = 128;  // IGEV: 127 features + the disparity itself
+
+  explicit MotionEncoderImpl(const ModelConfig& config);
+
+  // guidance E: B x Cq x H x W, lookup L: B x lookup_channels x H x W, disparity: B x 1 x H x W
+  // -> B x kOutputChannels x H x W, the last channel being the disparity.
+  torch::Tensor forward(const torch::Tensor& guidance, const torch::Tensor& lookup, const torch::Tensor& disparity);
+
+ private:
+  torch::nn::Conv2d convc1_{nullptr};
+  torch::nn::Conv2d convc2_{nullptr};
+  torch::nn::Conv2d convd1_{nullptr};
+  torch::nn::Conv2d convd2_{nullptr};
+  torch::nn::Conv2d conv_{nullptr};
+};
+TORCH_MODULE(MotionEncoder);
+
+}  // namespace mlg_stereo

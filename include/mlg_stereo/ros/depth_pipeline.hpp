@@ -1,0 +1,50 @@
+// One frame from images to disparity, depth, points and confidence, at input resolution. ROS-free: the
+// matching is the StereoMatcher's, the geometry the core's (disparity_to_depth/points); this only resizes
+// for input_scale and masks.
+#pragma once
+
+#include <map>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "mlg_stereo/geometry/stereo_geometry.hpp"
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "mlg_stereo/ros/frame_settings.hpp"
+
+namespace mlg_stereo {
+namespace stereo_node {
+
+// Which outputs have subscribers; outputs nobody listens to are not computed.
+struct OutputDemand {
+  bool disparity = false;
+  bool depth = false;
+  bool points = false;
+  bool confidence = false;
+  bool any() const { return disparity || depth || points || confidence; }
+};
+
+struct DepthProducts {
+  // CV_32FC1 in the DisparityImage convention d = x_l - x_r - (cx_l - cx_r), NaN = invalid. A pixel is valid
+  // exactly where `depth` is, so disparity, depth and points agree pixel for pixel.
+  cv::Mat disparity;
+  cv::Mat depth;       // CV_32FC1 metres along optical Z, NaN = invalid
+  cv::Mat points;      // CV_32FC3 metres, left optical frame (only when demanded)
+  cv::Mat confidence;  // CV_32FC1 in [0, 1]; 1/0 validity when the backend has no confidence
+  double scale_back = 1.0;           // W_in / W_net, applied to the matcher's disparity
+  double max_disparity_used = 0.0;   // upper end of the searched raw range, input pixels
+  int iterations_used = 0;
+  std::map<std::string, double> stage_ms;
+};
+
+// left, right: matcher inputs of the same size and type. calib: at input resolution (outputs are at input
+// resolution, so the published camera_info is the input's). Throws what the matcher throws.
+DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
+                                     const StereoCalibration& calib, const FrameSettings& settings,
+                                     const OutputDemand& demand);
+
+// The size images are matched at for a given input_scale (at least 1 x 1).
+cv::Size network_size(const cv::Size& input, double input_scale);
+
+}  // namespace stereo_node
+}  // namespace mlg_stereo

@@ -1,0 +1,78 @@
+// /diagnostics for the node: rate, per-stage latency, dropped and skipped frames, inference count, device,
+// model and the settings in effect on the last frame. Published from a wall timer through force_update(),
+// so that a bag restarted under /use_sim_time (time jumping back) does not stall it.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/node_handle.h>
+
+#include "mlg_stereo/ros/depth_pipeline.hpp"
+#include "mlg_stereo/ros/frame_settings.hpp"
+
+namespace mlg_stereo {
+namespace stereo_node {
+
+struct FrameReport {
+  FrameSettings settings;              // the snapshot the frame was computed with
+  double max_disparity_used = 0;       // input pixels
+  int iterations_used = 0;
+  OutputDemand published;
+  std::map<std::string, double> stage_ms;
+  double input_age_ms = 0;             // ros::Time::now() - stamp at publication
+};
+
+struct ModelInfo {
+  std::string backend, model, config, device, precision, matcher_name;
+  double warmup_ms = 0;
+};
+
+class DiagnosticsReporter {
+ public:
+  DiagnosticsReporter(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh, const std::string& node_name);
+
+  void set_model(const ModelInfo& info);
+  void set_failed(const std::string& why);
+  void set_dropped_source(std::function<std::uint64_t()> dropped);
+  void set_inputs_subscribed(bool subscribed);
+  void set_static_settings(const std::map<std::string, std::string>& settings);
+  void set_reconfigure_notes(const std::vector<std::string>& notes);
+  void record_frame(const FrameReport& report);
+  void record_bad_input(const std::string& reason);
+  void record_frame_without_subscriber();
+  void publish_now();
+
+ private:
+  void fill(diagnostic_updater::DiagnosticStatusWrapper& status);
+  double rate_hz(const ros::WallTime& now) const;
+
+  mutable std::mutex mutex_;
+  ModelInfo model_;
+  std::string failure_;
+  std::function<std::uint64_t()> dropped_;
+  bool inputs_subscribed_ = false;
+  std::map<std::string, std::string> static_settings_;
+  std::vector<std::string> reconfigure_notes_;
+  bool have_frame_ = false;
+  FrameReport last_;
+  std::map<std::string, double> mean_ms_;  // exponential moving averages per stage
+  std::deque<ros::WallTime> recent_frames_;
+  std::uint64_t inferences_ = 0;
+  std::uint64_t bad_inputs_ = 0;
+  std::uint64_t without_subscriber_ = 0;
+  std::map<std::string, std::uint64_t> published_;
+  std::string last_bad_input_;
+
+  diagnostic_updater::Updater updater_;
+  ros::WallTimer timer_;
+};
+
+}  // namespace stereo_node
+}  // namespace mlg_stereo

@@ -1,0 +1,29 @@
+// The nodelet's static private parameters, read once at start.
+#pragma once
+
+#include <string>
+
+#include <ros/node_handle.h>
+
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
+
+namespace mlg_stereo {
+namespace stereo_node {
+
+struct StaticParams {
+  MatcherSpec matcher;                       // backend, model, config, device, precision, num_threads
+  int queue_size = 5;                        // per input, for the synchronizer
+  bool approximate_sync = false;             // ExactTime unless set
+  double approximate_sync_max_interval = 0;  // seconds, 0 = the policy's default (unbounded)
+  std::string image_transport = "raw";
+  std::string depth_encoding = "32FC1";      // 32FC1 (metres, NaN) | 16UC1 (millimetres, 0)
+  double sync_warning_timeout = 5.0;         // seconds without a synchronized set before explaining why
+  int warmup_width = 320;                    // size of the dummy pair matched once at start
+  int warmup_height = 256;
+};
+
+// Reads ~backend, ~model, ... Returns an empty string, or why the parameters cannot be used.
+std::string read_static_params(const ros::NodeHandle& private_nh, StaticParams* params);
+
+}  // namespace stereo_node
+}  // namespace mlg_stereo

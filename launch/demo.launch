@@ -1,0 +1,45 @@
+<!-- A real pair published at a steady rate, and its depth. Default sample: the Middlebury 2006 "Aloe" pair
+     shipped by Debian's opencv-doc (1282 x 1110, full size). Its calibration is APPROXIMATE: Middlebury 2006
+     gives f = 3740 px and a baseline of 160 mm for the full-size images and an offset dmin = 270 px between the
+     image disparity and the true one, which is a principal-point difference: cx_right = cx_left + 270.
+     Example: roslaunch mlg_stereo demo.launch            (sgbm; backend:=mlg once the model is shipped)
+              roslaunch mlg_stereo demo.launch rviz:=true -->
+<launch>
+  <arg name="left" default="/usr/share/doc/opencv-doc/examples/data/aloeL.jpg"/>
+  <arg name="right" default="/usr/share/doc/opencv-doc/examples/data/aloeR.jpg"/>
+  <arg name="fx" default="3740.0"/>
+  <arg name="cx_left" default="641.0"/>
+  <arg name="cx_right" default="911.0"/>
+  <arg name="cy" default="555.0"/>
+  <arg name="baseline" default="0.160"/>
+  <arg name="rate" default="2.0"/>
+  <arg name="camera" default="stereo"/>
+  <arg name="backend" default="sgbm"/>
+  <arg name="model" default=""/>
+  <arg name="device" default="cpu"/>
+  <arg name="input_scale" default="0.5"/>
+  <arg name="max_disparity" default="128"/>            <!-- at input_scale 0.5: 256 full-size pixels -->
+  <arg name="rviz" default="false"/>
+
+  <node pkg="mlg_stereo" type="stereo_pair_publisher" name="stereo_pair_publisher" ns="$(arg camera)"
+        output="screen" required="true">
+    <param name="left" value="$(arg left)"/>
+    <param name="right" value="$(arg right)"/>
+    <param name="fx" value="$(arg fx)"/>
+    <param name="cx_left" value="$(arg cx_left)"/>
+    <param name="cx_right" value="$(arg cx_right)"/>
+    <param name="cy" value="$(arg cy)"/>
+    <param name="baseline" value="$(arg baseline)"/>
+    <param name="rate" value="$(arg rate)"/>
+    <param name="frame_id" value="stereo_left_optical_frame"/>
+  </node>
+  <include file="$(find mlg_stereo)/launch/stereo_depth.launch">
+    <arg name="camera" value="$(arg camera)"/>
+    <arg name="backend" value="$(arg backend)"/>
+    <arg name="model" value="$(arg model)"/>
+    <arg name="device" value="$(arg device)"/>
+    <arg name="input_scale" value="$(arg input_scale)"/>
+    <arg name="max_disparity" value="$(arg max_disparity)"/>
+  </include>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find mlg_stereo)/config/stereo_depth.rviz"/>
+</launch>

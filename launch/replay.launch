@@ -1,0 +1,30 @@
+<!-- Stereo depth on a recorded bag: rosbag play publishes /clock and every node runs on the bag's time.
+     Example: roslaunch mlg_stereo replay.launch bag:=/path/pair.bag backend:=sgbm rviz:=true -->
+<launch>
+  <arg name="bag"/>
+  <arg name="rate" default="1.0"/>
+  <arg name="loop" default="false"/>
+  <arg name="camera" default="stereo"/>
+  <arg name="model" default=""/>
+  <arg name="backend" default="mlg"/>
+  <arg name="device" default="cpu"/>
+  <arg name="approximate_sync" default="false"/>
+  <arg name="input_scale" default="1.0"/>
+  <arg name="max_disparity" default="192"/>
+  <arg name="rviz" default="false"/>
+
+  <param name="/use_sim_time" value="true"/>
+  <include file="$(find mlg_stereo)/launch/stereo_depth.launch">
+    <arg name="camera" value="$(arg camera)"/>
+    <arg name="model" value="$(arg model)"/>
+    <arg name="backend" value="$(arg backend)"/>
+    <arg name="device" value="$(arg device)"/>
+    <arg name="approximate_sync" value="$(arg approximate_sync)"/>
+    <arg name="input_scale" value="$(arg input_scale)"/>
+    <arg name="max_disparity" value="$(arg max_disparity)"/>
+  </include>
+  <!-- loop is a flag of rosbag play, so it goes in only when asked for. -->
+  <node pkg="rosbag" type="play" name="player" required="true" output="screen"
+        args="--clock -r $(arg rate) $(eval '--loop' if loop else '') $(arg bag)"/>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find mlg_stereo)/config/stereo_depth.rviz"/>
+</launch>

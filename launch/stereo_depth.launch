@@ -1,0 +1,59 @@
+<!-- Stereo depth for a rectified camera pair, as a drop-in for stereo_image_proc's disparity/point cloud part.
+     Inputs:  <camera>/<left>/image_rect, <camera>/<left>/camera_info, <camera>/<right>/image_rect,
+              <camera>/<right>/camera_info
+     Outputs: <camera>/disparity, <camera>/depth/image_rect + depth/camera_info, <camera>/points2,
+              <camera>/confidence, /diagnostics
+     Example: roslaunch mlg_stereo stereo_depth.launch camera:=stereo backend:=sgbm -->
+<launch>
+  <arg name="camera" default="stereo"/>                <!-- namespace of the pair -->
+  <arg name="left" default="left"/>                    <!-- sub-namespace of the left camera -->
+  <arg name="right" default="right"/>
+  <arg name="model" default=""/>                       <!-- weights file; empty = the shipped model -->
+  <arg name="backend" default="mlg"/>                  <!-- mlg | sgbm | torchscript -->
+  <arg name="config" default=""/>                      <!-- mlg random-weights configuration (tests) -->
+  <arg name="device" default="cpu"/>                   <!-- cpu | cuda | cuda:N -->
+  <arg name="precision" default="fp32"/>               <!-- fp32 | fp16 | bf16 -->
+  <arg name="num_threads" default="0"/>                <!-- 0 = all cores -->
+  <arg name="approximate_sync" default="false"/>       <!-- false: ExactTime (identical stamps) -->
+  <arg name="approximate_sync_max_interval" default="0.0"/>
+  <arg name="queue_size" default="5"/>
+  <arg name="image_transport" default="raw"/>
+  <arg name="depth_encoding" default="32FC1"/>         <!-- 32FC1 metres (NaN) | 16UC1 millimetres (0) -->
+  <!-- Initial dynamic reconfigure values (rqt_reconfigure changes them at run time). -->
+  <arg name="iterations" default="32"/>
+  <arg name="max_disparity" default="192"/>
+  <arg name="input_scale" default="1.0"/>
+  <arg name="point_cloud_decimation" default="1"/>
+  <arg name="points_max_rate" default="0.0"/>
+  <arg name="manager" default="stereo_depth_manager"/> <!-- an existing manager when start_manager is false -->
+  <arg name="start_manager" default="true"/>
+  <arg name="respawn" default="false"/>
+
+  <group ns="$(arg camera)">
+    <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
+          output="screen" respawn="$(arg respawn)"/>
+    <node pkg="nodelet" type="nodelet" name="stereo_depth" output="screen" respawn="$(arg respawn)"
+          args="load mlg_stereo/stereo_depth $(arg manager)">
+      <remap from="left/image_rect" to="$(arg left)/image_rect"/>
+      <remap from="left/camera_info" to="$(arg left)/camera_info"/>
+      <remap from="right/image_rect" to="$(arg right)/image_rect"/>
+      <remap from="right/camera_info" to="$(arg right)/camera_info"/>
+      <param name="model" value="$(arg model)"/>
+      <param name="backend" value="$(arg backend)"/>
+      <param name="config" value="$(arg config)"/>
+      <param name="device" value="$(arg device)"/>
+      <param name="precision" value="$(arg precision)"/>
+      <param name="num_threads" value="$(arg num_threads)"/>
+      <param name="approximate_sync" value="$(arg approximate_sync)"/>
+      <param name="approximate_sync_max_interval" value="$(arg approximate_sync_max_interval)"/>
+      <param name="queue_size" value="$(arg queue_size)"/>
+      <param name="image_transport" value="$(arg image_transport)"/>
+      <param name="depth_encoding" value="$(arg depth_encoding)"/>
+      <param name="iterations" value="$(arg iterations)"/>
+      <param name="max_disparity" value="$(arg max_disparity)"/>
+      <param name="input_scale" value="$(arg input_scale)"/>
+      <param name="point_cloud_decimation" value="$(arg point_cloud_decimation)"/>
+      <param name="points_max_rate" value="$(arg points_max_rate)"/>
+    </node>
+  </group>
+</launch>

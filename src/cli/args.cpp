@@ -1,0 +1,112 @@
+#include "mlg_stereo/cli/args.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace mlg_stereo {
+namespace cli {
+
+std::string ParsedArgs::value(const std::string& name, const std::string& fallback) const {
+  const auto it = values_.find(name);
+  return it == values_.end() || it->second.empty() ? fallback : it->second.back();
+}
+
+const std::vector<std::string>& ParsedArgs::values(const std::string& name) const {
+  static const std::vector<std::string> none;
+  const auto it = values_.find(name);
+  return it == values_.end() ? none : it->second;
+}
+
+int ParsedArgs::int_value(const std::string& name, int fallback, int lo, int hi) const {
+  if (!has(name)) return fallback;
+  const std::string text = value(name);
+  std::size_t used = 0;
+  long v = 0;
+  try {
+    v = std::stol(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size()) throw ValueError("--" + name + ": expected an integer, got '" + text + "'");
+  if (v < lo || v > hi) {
+    throw ValueError("--" + name + " must be in " + std::to_string(lo) + ".." + std::to_string(hi) + ", got " + text);
+  }
+  return static_cast<int>(v);
+}
+
+double ParsedArgs::double_value(const std::string& name, double fallback) const {
+  if (!has(name)) return fallback;
+  const std::string text = value(name);
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(v)) {
+    throw ValueError("--" + name + ": expected a number, got '" + text + "'");
+  }
+  return v;
+}
+
+void ParsedArgs::require(const std::vector<std::string>& names) const {
+  for (const std::string& n : names) {
+    if (!has(n)) throw UsageError("missing required option --" + n);
+  }
+}
+
+const OptionSpec* ArgParser::find(const std::string& name) const {
+  for (const OptionSpec& o : options_) {
+    if (o.name == name) return &o;
+  }
+  return nullptr;
+}
+
+ParsedArgs ArgParser::parse(const std::vector<std::string>& args) const {
+  ParsedArgs out;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string arg = (args[i] == "-h" && find("help")) ? std::string("--help") : args[i];
+    if (arg == "--") {
+      out.positional.insert(out.positional.end(), args.begin() + static_cast<std::ptrdiff_t>(i) + 1, args.end());
+      break;
+    }
+    if (arg.size() < 3 || arg.compare(0, 2, "--") != 0) {
+      if (!arg.empty() && arg[0] == '-' && arg.size() > 1) throw UsageError("unknown option '" + arg + "'");
+      out.positional.push_back(arg);
+      continue;
+    }
+    const auto eq = arg.find('=');
+    const std::string name = arg.substr(2, eq == std::string::npos ? std::string::npos : eq - 2);
+    const OptionSpec* spec = find(name);
+    if (!spec) throw UsageError("unknown option '--" + name + "'");
+    if (out.has(name) && !spec->repeatable) throw UsageError("option --" + name + " given more than once");
+    std::vector<std::string>& slot = out.values_[name];
+    if (spec->is_flag()) {
+      if (eq != std::string::npos) throw UsageError("option --" + name + " takes no value");
+      continue;
+    }
+    if (eq != std::string::npos) {
+      slot.push_back(arg.substr(eq + 1));
+    } else if (i + 1 < args.size() && args[i + 1].compare(0, 2, "--") != 0) {
+      slot.push_back(args[++i]);  // a single leading '-' is a value (negative numbers)
+    } else {
+      throw UsageError("option --" + name + " needs a value (" + spec->metavar + ")");
+    }
+  }
+  return out;
+}
+
+std::string ArgParser::help() const {
+  std::ostringstream s;
+  for (const OptionSpec& o : options_) {
+    std::string head = "  --" + o.name + (o.is_flag() ? "" : " " + o.metavar);
+    if (head.size() < 26) head.resize(26, ' ');
+    else head += "  ";
+    s << head << o.help << '\n';
+  }
+  return s.str();
+}
+
+}  // namespace cli
+}  // namespace mlg_stereo

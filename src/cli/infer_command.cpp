@@ -1,0 +1,254 @@
+// `mlg_stereo infer`: one stereo pair in, disparity (PFM, KITTI PNG, colour), depth and a point cloud out.
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "mlg_stereo/cli/args.hpp"
+#include "mlg_stereo/cli/commands.hpp"
+#include "mlg_stereo/geometry/stereo_geometry.hpp"
+#include "mlg_stereo/io/calibration.hpp"
+#include "mlg_stereo/io/colormap.hpp"
+#include "mlg_stereo/io/disparity_png.hpp"
+#include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/io/pfm.hpp"
+#include "mlg_stereo/io/ply.hpp"
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
+
+#ifndef MLG_SHARE_DIRS
+#define MLG_SHARE_DIRS ""
+#endif
+
+namespace mlg_stereo {
+namespace {
+
+namespace fs = std::filesystem;
+using cli::UsageError;
+using cli::ValueError;
+using Clock = std::chrono::steady_clock;
+
+struct InferSettings {
+  std::string left, right, out_dir;
+  MatcherSpec spec;
+  MatchOptions options;
+  std::optional<StereoCalibration> calib;
+};
+
+const cli::ArgParser& parser() {
+  static const cli::ArgParser p({
+      {"left", "FILE", "left rectified image (required)"},
+      {"right", "FILE", "right rectified image (required)"},
+      {"out", "DIR", "output folder, created if needed (required)"},
+      {"backend", "NAME", "mlg (default) | sgbm | torchscript"},
+      {"model", "FILE", "weights: .safetensors (mlg) or TorchScript .pt (torchscript)"},
+      {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
+      {"iters", "N", "refinement iterations, 1..64 (default 32; iterative backends)"},
+      {"max-disp", "D", "disparity search range, a multiple of 32 up to 768 (default 192)"},
+      {"device", "DEV", "cpu (default) | cuda | cuda:N"},
+      {"precision", "P", "fp32 (default) | fp16 | bf16"},
+      {"threads", "N", "CPU threads, 0 = all cores (default)"},
+      {"calib", "FILE", "Middlebury calib.txt or KITTI/Karlsruhe calibration file"},
+      {"fx", "F", "focal length in pixels (instead of --calib)"},
+      {"baseline", "B", "baseline in metres"},
+      {"cx", "CX", "left principal point x, pixels"},
+      {"cx-right", "CXR", "right principal point x (default: --cx)"},
+      {"cy", "CY", "principal point y, pixels"},
+      {"help", "", "show this help"},
+  });
+  return p;
+}
+
+std::string usage() {
+  return "usage: mlg_stereo infer --left L --right R --out DIR [options]\n\n"
+         "Writes disparity.pfm, disparity.png (KITTI 16-bit), disparity_color.png and, with a calibration,\n"
+         "depth.pfm (metres, inf = invalid) and cloud.ply.\n\noptions:\n" +
+         parser().help();
+}
+
+std::string one_of(const cli::ParsedArgs& a, const std::string& name, const std::string& fallback,
+                   const std::vector<std::string>& allowed) {
+  const std::string v = a.value(name, fallback);
+  for (const std::string& ok : allowed) {
+    if (v == ok) return v;
+  }
+  std::string list;
+  for (const std::string& ok : allowed) list += (list.empty() ? "" : ", ") + ok;
+  throw ValueError("--" + name + ": unknown value '" + v + "' (allowed: " + list + ")");
+}
+
+std::string device_value(const cli::ParsedArgs& a) {
+  const std::string d = a.value("device", "cpu");
+  const bool indexed = d.size() > 5 && d.rfind("cuda:", 0) == 0 &&
+                       d.find_first_not_of("0123456789", 5) == std::string::npos;
+  if (d == "cpu" || d == "cuda" || indexed) return d;
+  throw ValueError("--device: unknown value '" + d + "' (allowed: cpu, cuda, cuda:N)");
+}
+
+double positive(const cli::ParsedArgs& a, const std::string& name) {
+  const double v = a.double_value(name, 0.0);
+  if (!(v > 0)) throw ValueError("--" + name + " must be > 0, got " + a.value(name));
+  return v;
+}
+
+std::optional<StereoCalibration> calibration(const cli::ParsedArgs& a) {
+  const bool manual = a.has("fx") || a.has("baseline") || a.has("cx") || a.has("cy") || a.has("cx-right");
+  if (a.has("calib") && manual) throw UsageError("give --calib or --fx/--baseline/--cx/--cy, not both");
+  if (a.has("calib")) return load_calibration(a.value("calib"));
+  if (!manual) return std::nullopt;
+  a.require({"fx", "baseline", "cx", "cy"});
+  StereoCalibration c;
+  c.fx = positive(a, "fx");
+  c.baseline_m = positive(a, "baseline");
+  c.cx_left = a.double_value("cx", 0.0);
+  c.cx_right = a.double_value("cx-right", c.cx_left);
+  c.cy = a.double_value("cy", 0.0);
+  c.validate();
+  return c;
+}
+
+// models/mlg_stereo_default.safetensors in the first share folder that has one; empty when none does.
+std::string default_model() {
+  std::stringstream dirs(MLG_SHARE_DIRS);
+  std::string dir;
+  while (std::getline(dirs, dir, ';')) {
+    if (dir.empty()) continue;
+    const fs::path candidate = fs::path(dir) / "models" / "mlg_stereo_default.safetensors";
+    std::error_code ec;
+    if (fs::is_regular_file(candidate, ec)) return candidate.string();
+  }
+  return "";
+}
+
+void resolve_model(const cli::ParsedArgs& a, MatcherSpec& spec) {
+  spec.model = a.value("model");
+  spec.config = a.value("config");
+  if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
+  if (spec.backend == "torchscript" && spec.model.empty()) {
+    throw UsageError("--backend torchscript needs --model FILE.pt");
+  }
+  if (spec.backend == "sgbm" && (a.has("model") || a.has("config"))) {
+    std::cerr << "infer: warning: --model/--config are ignored by the sgbm backend\n";
+  }
+  if (spec.backend != "mlg" || !spec.model.empty() || !spec.config.empty()) return;
+  spec.model = default_model();
+  if (spec.model.empty()) {
+    throw std::runtime_error("no default model is shipped yet (looked for models/mlg_stereo_default.safetensors in " +
+                             std::string(MLG_SHARE_DIRS) + "): pass --model FILE, or --config NAME for random weights");
+  }
+}
+
+InferSettings read_settings(const cli::ParsedArgs& a) {
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
+  a.require({"left", "right", "out"});
+  InferSettings s;
+  s.left = a.value("left");
+  s.right = a.value("right");
+  s.out_dir = a.value("out");
+  s.spec.backend = one_of(a, "backend", "mlg", {"mlg", "sgbm", "torchscript"});
+  s.spec.device = device_value(a);
+  s.spec.precision = one_of(a, "precision", "fp32", {"fp32", "fp16", "bf16"});
+  s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
+  s.options.iterations = a.int_value("iters", 32, 1, 64);
+  s.options.max_disparity = a.int_value("max-disp", 192, 1, 768);
+  if (s.options.max_disparity % 32 != 0) {
+    throw ValueError("--max-disp must be a positive multiple of 32 up to 768, got " + a.value("max-disp"));
+  }
+  s.calib = calibration(a);
+  resolve_model(a, s.spec);
+  return s;
+}
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+cv::Mat read_input(const std::string& path) {
+  cv::Mat image = read_image(path);
+  const int t = image.type();
+  if (t != CV_8UC1 && t != CV_8UC3 && t != CV_8UC4 && t != CV_16UC1) {
+    throw std::runtime_error("unsupported image type " + type_name(t) + " (expected 8-bit grey/BGR/BGRA or 16-bit grey): " + path);
+  }
+  return image;
+}
+
+std::string size_string(const cv::Mat& m) { return std::to_string(m.cols) + "x" + std::to_string(m.rows); }
+
+double valid_fraction(const cv::Mat& disparity) {
+  const cv::Mat valid = disparity == disparity;  // false for NaN
+  return disparity.empty() ? 0.0 : cv::countNonZero(valid) / static_cast<double>(disparity.total());
+}
+
+void write_outputs(const InferSettings& s, const cv::Mat& left, const cv::Mat& disparity) {
+  std::error_code ec;
+  fs::create_directories(s.out_dir, ec);
+  if (ec || !fs::is_directory(s.out_dir)) throw std::runtime_error("cannot create output folder " + s.out_dir);
+  const auto out = [&](const char* name) {
+    const std::string path = (fs::path(s.out_dir) / name).string();
+    std::cout << "writing " << path << "\n" << std::flush;
+    return path;
+  };
+  write_pfm(out("disparity.pfm"), disparity);
+  write_disparity_png(out("disparity.png"), disparity);
+  write_image(out("disparity_color.png"), colorize_disparity(disparity));
+  if (!s.calib) return;
+  write_pfm(out("depth.pfm"), disparity_to_depth(disparity, *s.calib));
+  write_ply(out("cloud.ply"), disparity_to_points(disparity, *s.calib), to_bgr8(left));
+}
+
+int run(const InferSettings& s) {
+  const auto start = Clock::now();
+  std::cout << "reading " << s.left << " and " << s.right << "...\n" << std::flush;
+  const cv::Mat left = read_input(s.left);
+  const cv::Mat right = read_input(s.right);
+  if (left.size() != right.size()) {
+    throw std::runtime_error("left and right images differ in size: " + s.left + " is " + size_string(left) + ", " +
+                             s.right + " is " + size_string(right));
+  }
+  std::cout << "loading model (" << s.spec.backend << (s.spec.model.empty() ? "" : ", " + s.spec.model) << ")...\n"
+            << std::flush;
+  const std::unique_ptr<StereoMatcher> matcher = create_matcher(s.spec);
+  std::cout << "matching " << size_string(left) << "...\n" << std::flush;
+  const auto match_start = Clock::now();
+  const MatchResult result = matcher->match(left, right, s.options);
+  const double match_ms = ms_since(match_start);
+  write_outputs(s, left, result.disparity);
+  std::cout << std::fixed << std::setprecision(1) << "done: backend " << matcher->name() << ", " << size_string(left)
+            << ", max disparity " << result.max_disparity_used;
+  if (result.iterations_used > 0) std::cout << ", " << result.iterations_used << " iterations";
+  std::cout << ", matching " << match_ms << " ms, total " << ms_since(start) << " ms, valid "
+            << 100.0 * valid_fraction(result.disparity) << "% of pixels\n";
+  return 0;
+}
+
+}  // namespace
+
+int run_infer_command(int argc, char** argv) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  InferSettings settings;
+  try {
+    const cli::ParsedArgs parsed = parser().parse(args);
+    if (parsed.flag("help")) {
+      std::cout << usage();
+      return 0;
+    }
+    settings = read_settings(parsed);
+  } catch (const UsageError& e) {
+    std::cerr << "infer: " << e.what() << "\n\n" << usage();
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "infer: error: " << e.what() << "\n";
+    return 1;
+  }
+  try {
+    return run(settings);
+  } catch (const std::exception& e) {
+    std::cerr << "infer: error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace mlg_stereo

@@ -1,0 +1,82 @@
+// `mlg_stereo info`: what a configuration or model file holds, per paper module, for people and scripts.
+#include <iomanip>
+#include <iostream>
+
+#include "mlg_stereo/cli/args.hpp"
+#include "mlg_stereo/cli/commands.hpp"
+#include "mlg_stereo/common/json.hpp"
+#include "mlg_stereo/model/model_file.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+const std::vector<cli::OptionSpec>& info_options() {
+  static const std::vector<cli::OptionSpec> options = {
+      {"config", "NAME", "a shipped configuration: tiny, vits, vitb, vitl, vitg"},
+      {"model", "FILE", "a model file (.safetensors written by mlg_stereo)"},
+      {"json", "", "print JSON: {\"config\", \"modules\", \"total_parameters\"}"},
+      {"help", "", "show this help"},
+  };
+  return options;
+}
+
+void print_table(const std::string& name, const std::map<std::string, int64_t>& counts, const std::string& torch_version) {
+  std::cout << "configuration: " << name << "\n" << "libtorch: " << torch_version
+            << (torch::cuda::is_available() ? ", CUDA devices: " + std::to_string(torch::cuda::device_count()) : ", no CUDA")
+            << "\n\nparameters per module:\n";
+  for (const auto& [module, n] : counts) {
+    if (module == "total") continue;
+    std::cout << "  " << std::left << std::setw(10) << module << std::right << std::setw(14) << n << "  ("
+              << std::fixed << std::setprecision(2) << n / 1e6 << " M)\n";
+  }
+  std::cout << "  " << std::left << std::setw(10) << "total" << std::right << std::setw(14) << counts.at("total")
+            << "  (" << std::fixed << std::setprecision(2) << counts.at("total") / 1e6 << " M)\n";
+}
+
+}  // namespace
+
+int run_info_command(int argc, char** argv) {
+  cli::ArgParser parser(info_options());
+  cli::ParsedArgs args;
+  try {
+    args = parser.parse(std::vector<std::string>(argv + 1, argv + argc));
+    if (args.flag("help")) {
+      std::cout << "usage: mlg_stereo info (--config NAME | --model FILE) [--json]\n" << parser.help();
+      return 0;
+    }
+    if (args.has("config") == args.has("model")) throw cli::UsageError("info: give exactly one of --config or --model");
+  } catch (const cli::UsageError& e) {
+    std::cerr << e.what() << "\nusage: mlg_stereo info (--config NAME | --model FILE) [--json]\n";
+    return 2;
+  }
+  try {
+    MlgStereo model{nullptr};
+    if (args.has("model")) {
+      model = load_model(args.value("model")).model;
+    } else {
+      torch::NoGradGuard no_grad;
+      model = create_model(load_builtin_config(args.value("config")));
+    }
+    const auto counts = parameter_breakdown(model);
+    const std::string name = model->config().name;
+    if (args.flag("json")) {
+      JsonValue modules = JsonValue::object();
+      for (const auto& [module, n] : counts) {
+        if (module != "total") modules[module] = n;
+      }
+      JsonValue j = JsonValue::object();
+      j["config"] = name;
+      j["modules"] = modules;
+      j["total_parameters"] = counts.at("total");
+      std::cout << dump_json(j, 2) << "\n";
+    } else {
+      print_table(name, counts, TORCH_VERSION);
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "info: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace mlg_stereo

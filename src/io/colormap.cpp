@@ -1,0 +1,53 @@
+#include "mlg_stereo/io/colormap.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+namespace mlg_stereo {
+
+double robust_max(const cv::Mat& disparity, double quantile) {
+  if (disparity.type() != CV_32FC1) throw std::invalid_argument("robust_max: disparity must be CV_32FC1");
+  if (!(quantile > 0.0 && quantile <= 1.0)) throw std::invalid_argument("robust_max: quantile must be in (0, 1]");
+  std::vector<float> values;
+  values.reserve(disparity.total());
+  for (int y = 0; y < disparity.rows; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    for (int x = 0; x < disparity.cols; ++x) {
+      if (std::isfinite(d[x])) values.push_back(d[x]);
+    }
+  }
+  if (values.empty()) return 0.0;
+  // Lower nearest rank, so that a lone outlier at the top is not the maximum.
+  const auto k = static_cast<std::size_t>(std::floor(quantile * static_cast<double>(values.size() - 1)));
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
+  return values[k];
+}
+
+cv::Mat colorize_disparity(const cv::Mat& disparity, double max_value) {
+  if (disparity.type() != CV_32FC1) throw std::invalid_argument("colorize_disparity: disparity must be CV_32FC1");
+  if (max_value <= 0.0) max_value = robust_max(disparity);
+  if (max_value <= 0.0) max_value = 1.0;  // nothing valid or all zero: any range gives the same picture
+  cv::Mat index(disparity.size(), CV_8UC1);
+  cv::Mat invalid(disparity.size(), CV_8UC1);
+  for (int y = 0; y < disparity.rows; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    auto* idx = index.ptr<unsigned char>(y);
+    auto* bad = invalid.ptr<unsigned char>(y);
+    for (int x = 0; x < disparity.cols; ++x) {
+      const bool ok = std::isfinite(d[x]);
+      const double t = ok ? std::clamp(d[x] / max_value, 0.0, 1.0) : 0.0;
+      idx[x] = static_cast<unsigned char>(std::lround(t * 255.0));
+      bad[x] = ok ? 0 : 255;
+    }
+  }
+  cv::Mat color;
+  cv::applyColorMap(index, color, cv::COLORMAP_TURBO);  // fixed, perceptually ordered ramp
+  color.setTo(cv::Scalar::all(0), invalid);
+  return color;
+}
+
+}  // namespace mlg_stereo

@@ -1,0 +1,18 @@
+// create_matcher(): the one place that maps a backend name to its implementation.
+#include <stdexcept>
+
+#include "mlg_stereo/matchers/mlg_matcher.hpp"
+#include "mlg_stereo/matchers/sgbm_matcher.hpp"
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "mlg_stereo/matchers/torchscript_matcher.hpp"
+
+namespace mlg_stereo {
+
+std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec) {
+  if (spec.backend == "mlg") return create_mlg_matcher(spec);
+  if (spec.backend == "sgbm") return create_sgbm_matcher(spec);
+  if (spec.backend == "torchscript") return create_torchscript_matcher(spec);
+  throw std::runtime_error("unknown matcher backend '" + spec.backend + "' (allowed: mlg, sgbm, torchscript)");
+}
+
+}  // namespace mlg_stereo

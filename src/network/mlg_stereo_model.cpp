@@ -1,0 +1,101 @@
+#include "mlg_stereo/network/mlg_stereo_model.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace F = torch::nn::functional;
+
+namespace mlg_stereo {
+namespace {
+
+// ImageNet statistics for DINOv2 and [-1, 1] for the CNN stem (architecture.md 1).
+torch::Tensor normalise_vit(const torch::Tensor& rgb255) {
+  auto mean = torch::tensor({0.485, 0.456, 0.406}, rgb255.options()).view({1, 3, 1, 1});
+  auto std = torch::tensor({0.229, 0.224, 0.225}, rgb255.options()).view({1, 3, 1, 1});
+  return (rgb255 / 255.0 - mean) / std;
+}
+
+torch::Tensor normalise_cnn(const torch::Tensor& rgb255) { return rgb255 * (2.0 / 255.0) - 1.0; }
+
+}  // namespace
+
+Padding Padding::to_multiple(int64_t height, int64_t width, int64_t multiple) {
+  Padding p;
+  const auto ph = (multiple - height % multiple) % multiple, pw = (multiple - width % multiple) % multiple;
+  p.top = ph / 2;
+  p.bottom = ph - p.top;
+  p.left = pw / 2;
+  p.right = pw - p.left;
+  return p;
+}
+
+torch::Tensor Padding::pad(const torch::Tensor& x) const {
+  if (top == 0 && bottom == 0 && left == 0 && right == 0) return x;
+  return F::pad(x, F::PadFuncOptions({left, right, top, bottom}).mode(torch::kReplicate));
+}
+
+torch::Tensor Padding::unpad(const torch::Tensor& x) const {
+  return x.slice(-2, top, x.size(-2) - bottom).slice(-1, left, x.size(-1) - right);
+}
+
+int64_t disparity_bins(int64_t max_disparity, int64_t padded_width) {
+  const auto bins = std::min(max_disparity / 4, padded_width / 4);
+  return std::max<int64_t>(8, bins / 8 * 8);
+}
+
+void validate_run_settings(const RunSettings& s) {
+  if (s.iterations < 1 || s.iterations > 64) {
+    throw std::invalid_argument("iterations must be in 1..64, got " + std::to_string(s.iterations));
+  }
+  if (s.max_disparity < 32 || s.max_disparity > 768 || s.max_disparity % 32 != 0) {
+    throw std::invalid_argument("max_disparity must be a multiple of 32 in 32..768, got " +
+                                std::to_string(s.max_disparity));
+  }
+}
+
+MlgStereoImpl::MlgStereoImpl(const ModelConfig& config) : config_(config) {
+  config_.validate();
+  feature_network = register_module("feature_network", MultiGranularityFeatureNetwork(config_));
+  cost_volume = register_module("cost_volume", LocalGlobalCostVolume(config_));
+  recurrent_unit = register_module("recurrent_unit", LocalGlobalRecurrentUnit(config_));
+}
+
+MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::Tensor& right,
+                                       const RunSettings& settings, StageTimer* timer) {
+  validate_run_settings(settings);
+  TORCH_CHECK(left.dim() == 4 && left.size(1) == 3 && left.sizes() == right.sizes(),
+              "MLG-Stereo: expected two B x 3 x H x W images of one size, got ", left.sizes(), " and ", right.sizes());
+  TORCH_CHECK(left.size(2) >= 64 && left.size(3) >= 64, "MLG-Stereo: images must be at least 64x64, got ",
+              left.size(3), "x", left.size(2));
+  const auto padding = Padding::to_multiple(left.size(2), left.size(3), 32);
+  auto l = padding.pad(left), r = padding.pad(right);  // B x 3 x H x W, multiples of 32
+  const auto bins = disparity_bins(settings.max_disparity, l.size(3));
+
+  auto features = feature_network->forward(normalise_vit(l), normalise_vit(r), normalise_cnn(l), timer);
+  auto volume = cost_volume->forward(features.left, features.right, bins);
+  mark_stage(timer, "cost_volumes");
+  auto state = recurrent_unit->prepare(features.context, volume.global_cost_volume);
+  mark_stage(timer, "lgru_prepare");
+
+  MlgStereoOutput out;
+  out.max_disparity_used = 4 * bins;
+  auto disparity = volume.initial_disparity;  // B x 1 x H4 x W4, 1/4-scale pixels
+  if (settings.training_outputs) {
+    out.initial = padding.unpad(cost_volume->upsample_initial(disparity, features.left[0], features.stem2x));
+  }
+  for (int64_t k = 0; k < settings.iterations; ++k) {
+    disparity = recurrent_unit->iterate(state, volume.combined, disparity);
+    if (settings.training_outputs) {
+      out.iterations.push_back(padding.unpad(recurrent_unit->upsample(state, disparity, features.stem2x)));
+    }
+    mark_stage(timer, "lgru_iterations");
+  }
+  out.disparity = settings.training_outputs
+                      ? out.iterations.back()
+                      : padding.unpad(recurrent_unit->upsample(state, disparity, features.stem2x));
+  mark_stage(timer, "upsampling");
+  return out;
+}
+
+}  // namespace mlg_stereo

@@ -1,0 +1,158 @@
+#include "mlg_stereo/ros/diagnostics_reporter.hpp"
+
+#include <iomanip>
+#include <sstream>
+
+#include <diagnostic_msgs/DiagnosticStatus.h>
+
+namespace mlg_stereo {
+namespace stereo_node {
+namespace {
+
+constexpr double kRateWindowS = 5.0;
+constexpr double kMeanWeight = 0.1;  // exponential moving average: about the last ten frames
+
+std::string fixed(double v, int digits = 2) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << v;
+  return s.str();
+}
+
+void add_settings(diagnostic_updater::DiagnosticStatusWrapper& st, const FrameReport& f) {
+  const FrameSettings& s = f.settings;
+  st.add("iterations", s.iterations);
+  st.add("iterations used by backend", f.iterations_used);
+  st.add("max_disparity", s.max_disparity);
+  st.add("max_disparity used (input px)", fixed(f.max_disparity_used, 1));
+  st.add("input_scale", fixed(s.input_scale, 3));
+  st.add("min_depth", fixed(s.min_depth, 3));
+  st.add("max_depth", fixed(s.max_depth, 3));
+  st.add("confidence_threshold", fixed(s.confidence_threshold, 3));
+  st.add("point_cloud_decimation", s.point_cloud_decimation);
+  st.add("points_max_rate", fixed(s.points_max_rate, 2));
+}
+
+}  // namespace
+
+DiagnosticsReporter::DiagnosticsReporter(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh,
+                                         const std::string& node_name)
+    : updater_(nh, private_nh, node_name) {
+  updater_.setHardwareID("none");
+  for (const char* output : {"disparity", "depth", "points2", "confidence"}) published_[output] = 0;
+  updater_.add("stereo_depth", this, &DiagnosticsReporter::fill);
+  double period = 1.0;
+  private_nh.param("diagnostic_period", period, 1.0);
+  ros::NodeHandle timer_nh(nh);
+  timer_ = timer_nh.createWallTimer(ros::WallDuration(period > 0 ? period : 1.0),
+                                    [this](const ros::WallTimerEvent&) { updater_.force_update(); });
+}
+
+void DiagnosticsReporter::set_model(const ModelInfo& info) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  model_ = info;
+  updater_.setHardwareID(info.device);
+}
+
+void DiagnosticsReporter::set_failed(const std::string& why) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  failure_ = why;
+}
+
+void DiagnosticsReporter::set_dropped_source(std::function<std::uint64_t()> dropped) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  dropped_ = std::move(dropped);
+}
+
+void DiagnosticsReporter::set_inputs_subscribed(bool subscribed) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  inputs_subscribed_ = subscribed;
+}
+
+void DiagnosticsReporter::set_static_settings(const std::map<std::string, std::string>& settings) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  static_settings_ = settings;
+}
+
+void DiagnosticsReporter::set_reconfigure_notes(const std::vector<std::string>& notes) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  reconfigure_notes_ = notes;
+}
+
+void DiagnosticsReporter::record_frame(const FrameReport& report) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const ros::WallTime now = ros::WallTime::now();
+  recent_frames_.push_back(now);
+  while (!recent_frames_.empty() && (now - recent_frames_.front()).toSec() > kRateWindowS) recent_frames_.pop_front();
+  for (const auto& [stage, ms] : report.stage_ms) {
+    auto it = mean_ms_.find(stage);
+    if (it == mean_ms_.end()) mean_ms_[stage] = ms;
+    else it->second += kMeanWeight * (ms - it->second);
+  }
+  ++inferences_;
+  published_["disparity"] += report.published.disparity;
+  published_["depth"] += report.published.depth;
+  published_["points2"] += report.published.points;
+  published_["confidence"] += report.published.confidence;
+  last_ = report;
+  have_frame_ = true;
+}
+
+void DiagnosticsReporter::record_bad_input(const std::string& reason) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++bad_inputs_;
+  last_bad_input_ = reason;
+}
+
+void DiagnosticsReporter::record_frame_without_subscriber() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++without_subscriber_;
+}
+
+void DiagnosticsReporter::publish_now() { updater_.force_update(); }
+
+double DiagnosticsReporter::rate_hz(const ros::WallTime& now) const {
+  if (recent_frames_.size() < 2 || (now - recent_frames_.back()).toSec() > kRateWindowS) return 0.0;
+  const double span = (recent_frames_.back() - recent_frames_.front()).toSec();
+  return span > 0 ? (recent_frames_.size() - 1) / span : 0.0;
+}
+
+void DiagnosticsReporter::fill(diagnostic_updater::DiagnosticStatusWrapper& st) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const ros::WallTime now = ros::WallTime::now();
+  if (!failure_.empty()) {
+    st.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "not running: " + failure_);
+  } else if (!inputs_subscribed_) {
+    st.summary(diagnostic_msgs::DiagnosticStatus::OK, "idle: no subscriber, inputs unsubscribed");
+  } else if (rate_hz(now) <= 0.0) {
+    st.summary(diagnostic_msgs::DiagnosticStatus::WARN, "no frame processed in the last 5 s");
+  } else {
+    st.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
+  }
+  st.add("backend", model_.backend);
+  st.add("matcher", model_.matcher_name);
+  st.add("model", model_.model.empty() ? "(default)" : model_.model);
+  if (!model_.config.empty()) st.add("config", model_.config);
+  st.add("device", model_.device);
+  st.add("precision", model_.precision);
+  st.add("warm-up latency (ms)", fixed(model_.warmup_ms, 1));
+  st.add("inputs subscribed", inputs_subscribed_ ? "true" : "false");
+  st.add("rate (Hz)", fixed(rate_hz(now), 2));
+  st.add("inference count", inferences_);
+  st.add("dropped pairs", dropped_ ? dropped_() : 0);
+  st.add("skipped bad input", bad_inputs_);
+  if (!last_bad_input_.empty()) st.add("last bad input", last_bad_input_);
+  st.add("skipped without subscriber", without_subscriber_);
+  for (const auto& [output, count] : published_) st.add("published " + output, count);
+  for (const auto& [stage, ms] : mean_ms_) st.add("latency " + stage + " (ms)", fixed(ms, 2));
+  if (have_frame_) {
+    st.add("input age at publish (ms)", fixed(last_.input_age_ms, 1));
+    add_settings(st, last_);
+  }
+  for (const auto& [key, value] : static_settings_) st.add(key, value);
+  std::string notes;
+  for (const auto& n : reconfigure_notes_) notes += (notes.empty() ? "" : "; ") + n;
+  st.add("reconfigure adjustments", notes.empty() ? "none" : notes);
+}
+
+}  // namespace stereo_node
+}  // namespace mlg_stereo

@@ -1,0 +1,38 @@
+#include "mlg_stereo/ros/node_params.hpp"
+
+namespace mlg_stereo {
+namespace stereo_node {
+
+std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
+  MatcherSpec& m = p->matcher;
+  nh.param<std::string>("backend", m.backend, "mlg");
+  nh.param<std::string>("model", m.model, "");
+  nh.param<std::string>("config", m.config, "");
+  nh.param<std::string>("device", m.device, "cpu");
+  nh.param<std::string>("precision", m.precision, "fp32");
+  nh.param("num_threads", m.num_threads, 0);
+  nh.param("queue_size", p->queue_size, 5);
+  nh.param("approximate_sync", p->approximate_sync, false);
+  nh.param("approximate_sync_max_interval", p->approximate_sync_max_interval, 0.0);
+  nh.param<std::string>("image_transport", p->image_transport, "raw");
+  nh.param<std::string>("depth_encoding", p->depth_encoding, "32FC1");
+  nh.param("sync_warning_timeout", p->sync_warning_timeout, 5.0);
+  nh.param("warmup_width", p->warmup_width, 320);
+  nh.param("warmup_height", p->warmup_height, 256);
+
+  if (m.backend != "mlg" && m.backend != "sgbm" && m.backend != "torchscript") {
+    return "~backend '" + m.backend + "' is not one of mlg, sgbm, torchscript";
+  }
+  if (p->depth_encoding != "32FC1" && p->depth_encoding != "16UC1") {
+    return "~depth_encoding '" + p->depth_encoding + "' is not 32FC1 or 16UC1";
+  }
+  if (p->queue_size < 1) return "~queue_size must be >= 1";
+  if (m.num_threads < 0) return "~num_threads must be >= 0 (0 = all cores)";
+  if (p->approximate_sync_max_interval < 0) return "~approximate_sync_max_interval must be >= 0";
+  if (!(p->sync_warning_timeout > 0)) return "~sync_warning_timeout must be > 0";
+  if (p->warmup_width < 32 || p->warmup_height < 32) return "~warmup_width and ~warmup_height must be >= 32";
+  return {};
+}
+
+}  // namespace stereo_node
+}  // namespace mlg_stereo

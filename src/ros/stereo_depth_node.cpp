@@ -1,0 +1,292 @@
+#include "mlg_stereo/ros/stereo_depth_node.hpp"
+
+#include <fstream>
+
+#include <ros/console.h>
+
+#include "mlg_stereo/ros/message_conversion.hpp"
+
+namespace mlg_stereo {
+namespace stereo_node {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+FrameSettings from_config(const StereoDepthConfig& c) {
+  FrameSettings s;
+  s.iterations = c.iterations;
+  s.max_disparity = c.max_disparity;
+  s.input_scale = c.input_scale;
+  s.min_depth = c.min_depth;
+  s.max_depth = c.max_depth;
+  s.confidence_threshold = c.confidence_threshold;
+  s.point_cloud_decimation = c.point_cloud_decimation;
+  s.points_max_rate = c.points_max_rate;
+  return s;
+}
+
+void to_config(const FrameSettings& s, StereoDepthConfig* c) {
+  c->iterations = s.iterations;
+  c->max_disparity = s.max_disparity;
+  c->input_scale = s.input_scale;
+  c->min_depth = s.min_depth;
+  c->max_depth = s.max_depth;
+  c->confidence_threshold = s.confidence_threshold;
+  c->point_cloud_decimation = s.point_cloud_decimation;
+  c->points_max_rate = s.points_max_rate;
+}
+
+// A textured dummy pair: enough structure that every backend runs its full path once.
+void make_warmup_pair(int width, int height, cv::Mat* left, cv::Mat* right) {
+  cv::Mat noise(height, width + 16, CV_8UC3);
+  cv::randu(noise, cv::Scalar::all(0), cv::Scalar::all(255));
+  *left = noise(cv::Rect(0, 0, width, height)).clone();
+  *right = noise(cv::Rect(16, 0, width, height)).clone();
+}
+
+// DisparityImage convention: d = d_raw - (cx_l - cx_r). The matchers search d_raw from 0.
+DisparityFields disparity_fields(const StereoCalibration& calib, const DepthProducts& products) {
+  DisparityFields f;
+  f.f = calib.fx;
+  f.T = calib.baseline_m;
+  f.min_disparity = 0.0 - calib.doffs();
+  f.max_disparity = products.max_disparity_used - calib.doffs();
+  f.delta_d = products.scale_back / 16.0;  // 1/16 matcher pixel (SGBM's fixed point; nominal for networks)
+  return f;
+}
+
+}  // namespace
+
+StereoDepthNode::StereoDepthNode(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh,
+                                 const std::string& name)
+    : nh_(nh), private_nh_(private_nh), name_(name) {}
+
+StereoDepthNode::~StereoDepthNode() {
+  // No new frames, then no frame in progress, then the objects that frames use.
+  sync_timer_.stop();
+  {
+    std::lock_guard<std::mutex> lock(connect_mutex_);
+    if (inputs_) inputs_->unsubscribe();
+  }
+  if (worker_) {
+    const std::uint64_t dropped = worker_->dropped();
+    diagnostics_->set_dropped_source([dropped] { return dropped; });
+    worker_->stop();
+  }
+  std::lock_guard<std::mutex> lock(connect_mutex_);
+  inputs_.reset();  // only now: process() reads its topic names
+  outputs_.reset();
+}
+
+bool StereoDepthNode::start() {
+  diagnostics_ = std::make_unique<DiagnosticsReporter>(nh_, private_nh_, name_);
+  const std::string param_error = read_static_params(private_nh_, &params_);
+  if (!param_error.empty()) {
+    ROS_FATAL("%s: %s", name_.c_str(), param_error.c_str());
+    diagnostics_->set_failed(param_error);
+    return false;
+  }
+  // Before the model: the server reads the initial values (~iterations, ...) that the warm-up uses.
+  reconfigure_ = std::make_unique<dynamic_reconfigure::Server<StereoDepthConfig>>(reconfigure_mutex_, private_nh_);
+  reconfigure_->setCallback([this](StereoDepthConfig& c, uint32_t level) { on_reconfigure(c, level); });
+  if (!load_matcher()) return false;
+
+  worker_ = std::make_unique<InferenceWorker>([this](const StereoFrame& f) { process(f); });
+  diagnostics_->set_dropped_source([this] { return worker_->dropped(); });
+  diagnostics_->set_static_settings({{"queue_size", std::to_string(params_.queue_size)},
+                                     {"sync", params_.approximate_sync ? "approximate" : "exact"},
+                                     {"image_transport", params_.image_transport},
+                                     {"depth_encoding", params_.depth_encoding}});
+  sync_monitor_ = std::make_unique<SyncMonitor>(InputSubscriber::monitor_order(resolve_input_topics(nh_)),
+                                                params_.sync_warning_timeout);
+  {
+    std::lock_guard<std::mutex> lock(connect_mutex_);
+    inputs_ = std::make_unique<InputSubscriber>(nh_, private_nh_, params_,
+                                                [this](StereoFrame f) { on_frame(std::move(f)); },
+                                                sync_monitor_.get());
+    outputs_ = std::make_unique<OutputPublishers>(nh_, [this] { update_input_subscription(); });
+  }
+  update_input_subscription();
+  sync_timer_ = nh_.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { check_sync(); });
+  return true;
+}
+
+bool StereoDepthNode::load_matcher() {
+  const MatcherSpec& spec = params_.matcher;
+  const std::string model = spec.model.empty() ? std::string("(default)") : spec.model;
+  std::string error;
+  if (!spec.model.empty() && !std::ifstream(spec.model, std::ios::binary).good()) {
+    error = "model file '" + spec.model + "' does not exist or cannot be read";
+  } else {
+    try {
+      matcher_ = create_matcher(spec);
+    } catch (const std::exception& e) {
+      error = "cannot load model '" + model + "' (backend " + spec.backend + "): " + e.what();
+    }
+  }
+  double warmup_ms = 0.0;
+  if (error.empty()) {
+    try {
+      warmup_ms = warm_up();
+    } catch (const std::exception& e) {
+      error = "warm-up of model '" + model + "' (backend " + spec.backend + ") failed: " + e.what();
+    }
+  }
+  if (!error.empty()) {
+    ROS_FATAL("%s: %s", name_.c_str(), error.c_str());
+    diagnostics_->set_failed(error);
+    matcher_.reset();
+    return false;
+  }
+  diagnostics_->set_model(
+      ModelInfo{spec.backend, spec.model, spec.config, spec.device, spec.precision, matcher_->name(), warmup_ms});
+  ROS_INFO("%s: ready: backend %s (%s), device %s, model %s, warm-up %.1f ms", name_.c_str(), spec.backend.c_str(),
+           matcher_->name().c_str(), spec.device.c_str(), model.c_str(), warmup_ms);
+  return true;
+}
+
+double StereoDepthNode::warm_up() {
+  cv::Mat left, right;
+  make_warmup_pair(params_.warmup_width, params_.warmup_height, &left, &right);
+  const FrameSettings s = settings_snapshot();
+  MatchOptions options;
+  options.iterations = s.iterations;
+  options.max_disparity = s.max_disparity;
+  const auto start = Clock::now();
+  matcher_->match(left, right, options);
+  return ms_between(start, Clock::now());
+}
+
+void StereoDepthNode::on_reconfigure(StereoDepthConfig& config, uint32_t) {
+  std::vector<std::string> notes;
+  const FrameSettings s = sanitize_settings(from_config(config), &notes);
+  to_config(s, &config);  // the server publishes the adjusted values back to clients
+  for (const auto& n : notes) ROS_WARN("%s: %s", name_.c_str(), n.c_str());
+  {
+    std::lock_guard<std::mutex> lock(settings_mutex_);
+    settings_ = s;
+  }
+  if (diagnostics_) diagnostics_->set_reconfigure_notes(notes);
+}
+
+FrameSettings StereoDepthNode::settings_snapshot() const {
+  std::lock_guard<std::mutex> lock(settings_mutex_);
+  return settings_;
+}
+
+void StereoDepthNode::on_frame(StereoFrame frame) { worker_->submit(std::move(frame)); }
+
+void StereoDepthNode::process(const StereoFrame& frame) {
+  const auto start = Clock::now();
+  OutputDemand demand = outputs_->demand();
+  if (!demand.any()) {
+    diagnostics_->record_frame_without_subscriber();
+    return;
+  }
+  const FrameSettings settings = settings_snapshot();  // the only read of the settings for this frame
+  const InputCheck check = check_stereo_inputs(*frame.left_image, *frame.left_info, *frame.right_image,
+                                               *frame.right_info, inputs_->topics());
+  if (!check.ok) {
+    report_bad_input(check.topic, check.code, check.reason);
+    return;
+  }
+  cv::Mat left, right;
+  try {
+    left = image_to_mat(frame.left_image);
+    right = image_to_mat(frame.right_image);
+  } catch (const std::exception& e) {
+    report_bad_input(inputs_->topics().left_image, "conversion", e.what());
+    return;
+  }
+  demand.points = demand.points && take_points_slot(settings.points_max_rate);
+
+  FrameReport report;
+  report.settings = settings;
+  report.stage_ms["queue"] = ms_between(frame.received, start);
+  DepthProducts products;
+  try {
+    products = compute_depth_products(*matcher_, left, right, check.calibration, settings, demand);
+  } catch (const std::invalid_argument& e) {
+    report_bad_input(inputs_->topics().left_image, "matcher_input", e.what());
+    return;
+  }
+  publish_products(frame, check.calibration, products, demand, left, &report);
+  report.stage_ms["total"] = ms_between(start, Clock::now());
+  diagnostics_->record_frame(report);
+}
+
+void StereoDepthNode::publish_products(const StereoFrame& frame, const StereoCalibration& calib,
+                                       const DepthProducts& products, const OutputDemand& demand,
+                                       const cv::Mat& left, FrameReport* report) {
+  const auto start = Clock::now();
+  // Every output: the input stamp and the left image's optical frame.
+  std_msgs::Header header = frame.left_image->header;
+  if (header.frame_id.empty()) header.frame_id = frame.left_info->header.frame_id;
+  if (demand.disparity) {
+    outputs_->publish_disparity(make_disparity_msg(header, products.disparity, disparity_fields(calib, products)));
+  }
+  if (demand.depth) {
+    outputs_->publish_depth(make_depth_msg(header, products.depth, params_.depth_encoding),
+                            make_depth_info(header, *frame.left_info));
+  }
+  if (demand.points) {
+    const int decimation = report->settings.point_cloud_decimation;
+    outputs_->publish_points(make_cloud_msg(header, products.points, to_bgr8(left), decimation));
+  }
+  if (demand.confidence) outputs_->publish_confidence(make_float_msg(header, products.confidence));
+
+  report->published = demand;
+  report->max_disparity_used = products.max_disparity_used;
+  report->iterations_used = products.iterations_used;
+  report->stage_ms.insert(products.stage_ms.begin(), products.stage_ms.end());
+  report->stage_ms["publish"] = ms_between(start, Clock::now());
+  report->input_age_ms = (ros::Time::now() - header.stamp).toSec() * 1000.0;
+}
+
+bool StereoDepthNode::take_points_slot(double max_rate) {
+  if (max_rate <= 0.0) return true;
+  const auto now = Clock::now();
+  const double since_s = std::chrono::duration<double>(now - last_points_).count();
+  if (last_points_ != Clock::time_point{} && since_s < 1.0 / max_rate) return false;
+  last_points_ = now;
+  return true;
+}
+
+void StereoDepthNode::report_bad_input(const std::string& topic, const std::string& code, const std::string& reason) {
+  diagnostics_->record_bad_input(topic + ": " + reason);
+  if (bad_input_log_.allow(code + topic, ros::WallTime::now())) {
+    ROS_ERROR("%s: skipping frame: %s: %s", name_.c_str(), topic.c_str(), reason.c_str());
+  }
+}
+
+void StereoDepthNode::update_input_subscription() {
+  std::lock_guard<std::mutex> lock(connect_mutex_);
+  if (!outputs_ || !inputs_) return;
+  const bool wanted = outputs_->demand().any();
+  if (wanted && !inputs_->subscribed()) {
+    sync_monitor_->reset(ros::WallTime::now());
+    inputs_->subscribe();
+    ROS_DEBUG("%s: an output has a subscriber: subscribing to the inputs", name_.c_str());
+  } else if (!wanted && inputs_->subscribed()) {
+    inputs_->unsubscribe();
+    ROS_DEBUG("%s: no output has a subscriber: unsubscribing from the inputs", name_.c_str());
+  }
+  diagnostics_->set_inputs_subscribed(inputs_->subscribed());
+}
+
+void StereoDepthNode::check_sync() {
+  {
+    std::lock_guard<std::mutex> lock(connect_mutex_);
+    if (!inputs_ || !inputs_->subscribed()) return;
+  }
+  const auto report = sync_monitor_->check(ros::WallTime::now());
+  if (!report) return;
+  ROS_ERROR("%s: %s", name_.c_str(), report->text.c_str());
+}
+
+}  // namespace stereo_node
+}  // namespace mlg_stereo

@@ -1,0 +1,190 @@
+// The `mlg_stereo` binary: dispatch, `infer` outputs, and every error path's exit code and message.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliResult {
+  int code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+CliResult run_cli(const std::string& args) {
+  CliResult r;
+  const std::string cmd = std::string(MLG_CLI_PATH) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0) r.output.append(buf, n);
+  const int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() / ("mlg_stereo_cli_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    // Textured colour pair with a constant 9 px shift.
+    cv::Mat texture(96, 140, CV_8UC3);
+    cv::randu(texture, cv::Scalar::all(0), cv::Scalar::all(256));
+    cv::imwrite(file("left.png"), texture(cv::Rect(0, 0, 128, 96)));
+    cv::imwrite(file("right.png"), texture(cv::Rect(9, 0, 128, 96)));
+    cv::imwrite(file("small.png"), texture(cv::Rect(0, 0, 64, 48)));
+    std::ofstream(file("garbage.png")) << "not an image";
+    std::ofstream(file("bad_calib.txt")) << "cam0=[500 0 64; 0 500 48; 0 0 1]\ncam1=[500 0 64; 0 500 48; 0 0 1]\n";
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string file(const std::string& name) const { return (dir_ / name).string(); }
+  std::string pair() const { return "--left " + file("left.png") + " --right " + file("right.png"); }
+  std::string sgbm() const { return "infer --backend sgbm " + pair() + " --max-disp 32 --out " + file("out"); }
+
+  fs::path dir_;
+};
+
+void expect_failure(const CliResult& r, int code, const std::string& fragment) {
+  EXPECT_EQ(r.code, code) << r.output;
+  EXPECT_NE(r.output.find(fragment), std::string::npos) << "expected '" << fragment << "' in:\n" << r.output;
+}
+
+long ply_vertex_count(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  while (std::getline(in, line) && line != "end_header") {
+    if (line.rfind("element vertex ", 0) == 0) return std::stol(line.substr(15));
+  }
+  return -1;
+}
+
+TEST_F(Cli, InferSgbmWritesAllOutputs) {
+  const CliResult r = run_cli(sgbm() + " --fx 500 --baseline 0.1 --cx 64 --cy 48");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("matching 128x96"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("backend sgbm"), std::string::npos) << r.output;
+  for (const char* name : {"disparity.pfm", "disparity.png", "disparity_color.png", "depth.pfm", "cloud.ply"}) {
+    EXPECT_TRUE(fs::is_regular_file(file("out/") + name)) << name;
+    EXPECT_NE(r.output.find(std::string("writing ") + file("out/") + name), std::string::npos) << r.output;
+  }
+  const cv::Mat png = cv::imread(file("out/disparity.png"), cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(png.type(), CV_16UC1);
+  EXPECT_EQ(png.size(), cv::Size(128, 96));
+  const cv::Mat color = cv::imread(file("out/disparity_color.png"), cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(color.type(), CV_8UC3);
+  EXPECT_EQ(color.size(), cv::Size(128, 96));
+  // PFM header: "Pf\n128 96\n-1.0\n" + 128*96 floats.
+  for (const char* name : {"disparity.pfm", "depth.pfm"}) {
+    std::ifstream pfm(file("out/") + name, std::ios::binary);
+    std::string magic, scale;
+    int w = 0, h = 0;
+    pfm >> magic >> w >> h >> scale;
+    EXPECT_EQ(magic, "Pf");
+    EXPECT_EQ(w, 128);
+    EXPECT_EQ(h, 96);
+    EXPECT_EQ(fs::file_size(file("out/") + name), 15u + 128u * 96u * 4u);
+  }
+  // Most pixels right of the search range have the 9 px disparity; KITTI PNG value 9 * 256.
+  EXPECT_NEAR(png.at<std::uint16_t>(48, 90), 9 * 256, 32);
+  const long vertices = ply_vertex_count(file("out/cloud.ply"));
+  EXPECT_GT(vertices, 128 * 96 / 2);
+  EXPECT_LE(vertices, 128 * 96);
+}
+
+TEST_F(Cli, InferWithoutCalibrationWritesDisparityOnly) {
+  const CliResult r = run_cli(sgbm());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(file("out/disparity.pfm")));
+  EXPECT_FALSE(fs::exists(file("out/depth.pfm")));
+  EXPECT_FALSE(fs::exists(file("out/cloud.ply")));
+}
+
+TEST_F(Cli, InferWithCalibrationFile) {
+  std::ofstream(file("calib.txt")) << "cam0=[500 0 64; 0 500 48; 0 0 1]\ncam1=[500 0 60; 0 500 48; 0 0 1]\n"
+                                      "doffs=-4\nbaseline=100\n";
+  const CliResult r = run_cli(sgbm() + " --calib " + file("calib.txt"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(file("out/cloud.ply")));
+}
+
+TEST_F(Cli, Dispatch) {
+  expect_failure(run_cli(""), 2, "usage: mlg_stereo");
+  expect_failure(run_cli("frobnicate"), 2, "unknown command 'frobnicate'");
+  const CliResult help = run_cli("--help");
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.output.find("infer"), std::string::npos) << help.output;
+  const CliResult infer_help = run_cli("infer --help");
+  EXPECT_EQ(infer_help.code, 0);
+  EXPECT_NE(infer_help.output.find("--max-disp"), std::string::npos) << infer_help.output;
+}
+
+TEST_F(Cli, UsageErrorsExitTwo) {
+  expect_failure(run_cli(sgbm() + " --bogus 3"), 2, "--bogus");
+  expect_failure(run_cli("infer --backend sgbm " + pair()), 2, "--out");
+  expect_failure(run_cli("infer --backend sgbm --right " + file("right.png") + " --out x"), 2, "--left");
+  expect_failure(run_cli(sgbm() + " --iters"), 2, "--iters");
+  expect_failure(run_cli(sgbm() + " --out " + file("o2")), 2, "--out");  // given twice
+  expect_failure(run_cli(sgbm() + " --fx 500 --baseline 0.1"), 2, "--cx");
+  expect_failure(run_cli(sgbm() + " --calib " + file("c.txt") + " --fx 500"), 2, "--calib");
+  expect_failure(run_cli("infer --backend torchscript " + pair() + " --out " + file("out")), 2, "--model");
+}
+
+TEST_F(Cli, BadValuesExitOne) {
+  expect_failure(run_cli(sgbm() + " --iters 0"), 1, "--iters");
+  expect_failure(run_cli(sgbm() + " --iters 65"), 1, "--iters");
+  expect_failure(run_cli(sgbm() + " --iters many"), 1, "--iters");
+  expect_failure(run_cli("infer --backend sgbm " + pair() + " --out x --max-disp 33"), 1, "--max-disp");
+  expect_failure(run_cli("infer --backend sgbm " + pair() + " --out x --max-disp 800"), 1, "--max-disp");
+  expect_failure(run_cli("infer --backend sgbm " + pair() + " --out x --max-disp 0"), 1, "--max-disp");
+  expect_failure(run_cli(sgbm() + " --backend bm"), 2, "--backend");  // given twice
+  expect_failure(run_cli("infer --backend bm " + pair() + " --out x"), 1, "--backend");
+  expect_failure(run_cli(sgbm() + " --device gpu"), 1, "--device");
+  expect_failure(run_cli(sgbm() + " --precision int8"), 1, "--precision");
+  expect_failure(run_cli(sgbm() + " --fx -5 --baseline 0.1 --cx 64 --cy 48"), 1, "--fx");
+  expect_failure(run_cli(sgbm() + " --fx 500 --baseline 0 --cx 64 --cy 48"), 1, "--baseline");
+}
+
+TEST_F(Cli, FileErrorsNameTheFile) {
+  const std::string out = " --out " + file("out");
+  expect_failure(run_cli("infer --backend sgbm --left " + file("nope.png") + " --right " + file("right.png") + out), 1,
+                 file("nope.png"));
+  expect_failure(run_cli("infer --backend sgbm --left " + file("left.png") + " --right " + file("garbage.png") + out),
+                 1, file("garbage.png"));
+  const CliResult sizes = run_cli("infer --backend sgbm --left " + file("left.png") + " --right " + file("small.png") + out);
+  expect_failure(sizes, 1, "differ in size");
+  EXPECT_NE(sizes.output.find(file("small.png")), std::string::npos) << sizes.output;
+  const CliResult calib = run_cli(sgbm() + " --calib " + file("bad_calib.txt"));
+  expect_failure(calib, 1, file("bad_calib.txt"));
+  EXPECT_NE(calib.output.find("baseline"), std::string::npos) << calib.output;
+  expect_failure(run_cli(sgbm() + " --calib " + file("absent_calib.txt")), 1, file("absent_calib.txt"));
+  expect_failure(run_cli("infer --backend torchscript --model " + file("absent.pt") + " " + pair() + out), 1,
+                 file("absent.pt"));
+  EXPECT_FALSE(fs::exists(file("out/disparity.pfm")));
+}
+
+TEST_F(Cli, MlgWithoutModelExplainsDefault) {
+  if (fs::exists(std::string(MLG_SOURCE_DIR) + "/models/mlg_stereo_default.safetensors")) {
+    GTEST_SKIP() << "a default model is shipped; nothing to explain";
+  }
+  const CliResult r = run_cli("infer " + pair() + " --out " + file("out"));
+  expect_failure(r, 1, "no default model");
+  EXPECT_NE(r.output.find("--config"), std::string::npos) << r.output;
+}
+
+}  // namespace

@@ -1,0 +1,210 @@
+// Dataset readers on the real samples in ../shared/data (skipped when absent) and on small synthetic KITTI and
+// Middlebury 2001 trees written here: listing, sizes, ground-truth scale, unknown values, masks and errors.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "mlg_stereo/io/disparity_png.hpp"
+#include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/io/stereo_datasets.hpp"
+#include "test_helpers.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+namespace fs = std::filesystem;
+using test::ScratchDir;
+using test::shared_data;
+
+#define REQUIRE_SHARED(relative)                                                                        \
+  do {                                                                                                  \
+    if (!fs::exists(shared_data(relative)))                                                             \
+      GTEST_SKIP() << "../shared/data absent: " << shared_data(relative) << " not found, test skipped"; \
+  } while (0)
+
+int64_t count_nan(const cv::Mat& m) {
+  int64_t n = 0;
+  for (int r = 0; r < m.rows; ++r)
+    for (int c = 0; c < m.cols; ++c) n += std::isnan(m.at<float>(r, c)) ? 1 : 0;
+  return n;
+}
+
+std::string message_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no exception)";
+}
+
+TEST(StereoDatasets, Middlebury2001ScenesSizesAndScale) {
+  REQUIRE_SHARED("middlebury2001");
+  const auto entries = list_stereo_dataset(StereoDatasetKind::Middlebury2001, shared_data("middlebury2001"));
+  const std::map<std::string, cv::Size> sizes{{"barn2", {430, 381}},    {"bull", {433, 381}},
+                                              {"poster", {435, 383}},   {"sawtooth", {434, 380}},
+                                              {"tsukuba", {384, 288}},  {"venus", {434, 383}}};
+  ASSERT_EQ(entries.size(), sizes.size());
+  for (const auto& e : entries) {
+    ASSERT_TRUE(sizes.count(e.name)) << e.name;
+    EXPECT_EQ(e.disparity_scale, e.name == "tsukuba" ? 16.0 : 8.0) << e.name;
+    const auto s = read_stereo_sample(e);
+    EXPECT_EQ(s.left.size(), sizes.at(e.name)) << e.name;
+    EXPECT_EQ(s.right.size(), sizes.at(e.name)) << e.name;
+    EXPECT_EQ(s.left.type(), CV_8UC3) << e.name;  // colour images stay colour
+    ASSERT_EQ(s.disparity.type(), CV_32FC1) << e.name;
+    EXPECT_EQ(s.disparity.size(), sizes.at(e.name)) << e.name;
+    EXPECT_TRUE(s.nonocc.empty()) << e.name;
+  }
+  // Stored values (row 100, column 150): tsukuba 80, venus 29, barn2 31.
+  const auto value_at = [&](size_t i) { return read_stereo_sample(entries[i]).disparity.at<float>(100, 150); };
+  EXPECT_FLOAT_EQ(value_at(4), 80.f / 16.f);  // tsukuba
+  EXPECT_FLOAT_EQ(value_at(5), 29.f / 8.f);   // venus
+  EXPECT_FLOAT_EQ(value_at(0), 31.f / 8.f);   // barn2
+  // tsukuba's ground truth has an unknown (0) border.
+  EXPECT_GT(count_nan(read_stereo_sample(entries[4]).disparity), 0);
+}
+
+TEST(StereoDatasets, SceneFlowSampleOrientationAndMask) {
+  REQUIRE_SHARED("sceneflow_sample");
+  const auto entries = list_stereo_dataset(StereoDatasetKind::SceneFlow, shared_data("sceneflow_sample"));
+  ASSERT_EQ(entries.size(), 1u);
+  EXPECT_EQ(entries[0].name, "A-0032-0006");
+  const auto s = read_stereo_sample(entries[0]);
+  EXPECT_EQ(s.left.size(), cv::Size(960, 540));
+  EXPECT_EQ(s.left.channels(), 4);  // stored as RGBA
+  ASSERT_EQ(s.disparity.type(), CV_32FC1);
+  EXPECT_EQ(count_nan(s.disparity), 0);
+  ASSERT_EQ(s.nonocc.type(), CV_8UC1);
+  const double nonocc_fraction = cv::countNonZero(s.nonocc) / static_cast<double>(s.nonocc.total());
+  EXPECT_GT(nonocc_fraction, 0.5);
+  EXPECT_LT(nonocc_fraction, 1.0);
+
+  // With the rows in the right order, right(x - d) matches left(x) on non-occluded pixels far better than a
+  // vertically flipped disparity does.
+  cv::Mat left, right;
+  cv::cvtColor(s.left, left, cv::COLOR_BGRA2GRAY);
+  cv::cvtColor(s.right, right, cv::COLOR_BGRA2GRAY);
+  const auto warp_error = [&](const cv::Mat& d) {
+    double sum = 0;
+    int64_t n = 0;
+    for (int r = 0; r < d.rows; ++r)
+      for (int c = 0; c < d.cols; ++c) {
+        const int xr = static_cast<int>(std::lround(c - d.at<float>(r, c)));
+        if (!s.nonocc.at<uchar>(r, c) || xr < 0 || xr >= d.cols) continue;
+        sum += std::abs(left.at<uchar>(r, c) - right.at<uchar>(r, xr));
+        ++n;
+      }
+    return sum / static_cast<double>(std::max<int64_t>(n, 1));
+  };
+  cv::Mat flipped;
+  cv::flip(s.disparity, flipped, 0);
+  const double error = warp_error(s.disparity);
+  EXPECT_LT(error, 10.0);
+  EXPECT_LT(2.0 * error, warp_error(flipped));
+}
+
+TEST(StereoDatasets, MiddEval3ImagesWithoutGroundTruth) {
+  REQUIRE_SHARED("middeval3_q_images");
+  const auto entries = list_stereo_dataset(StereoDatasetKind::MiddEval3, shared_data("middeval3_q_images"));
+  ASSERT_EQ(entries.size(), 12u);
+  EXPECT_EQ(entries[0].name, "Adirondack");
+  const auto s = read_stereo_sample(entries[0]);
+  EXPECT_EQ(s.left.size(), s.right.size());
+  EXPECT_EQ(s.left.type(), CV_8UC3);
+  EXPECT_TRUE(s.disparity.empty());
+  EXPECT_TRUE(s.nonocc.empty());
+}
+
+TEST(StereoDatasets, Eth3dGreyStoredAsRgbBecomesGrey) {
+  REQUIRE_SHARED("eth3d_two_view_images");
+  const auto entries = list_stereo_dataset(StereoDatasetKind::Eth3dTwoView, shared_data("eth3d_two_view_images"));
+  ASSERT_EQ(entries.size(), 27u);
+  EXPECT_EQ(entries[0].name, "delivery_area_1l");
+  const auto s = read_stereo_sample(entries[0]);
+  EXPECT_EQ(s.left.type(), CV_8UC1);
+  EXPECT_EQ(s.left.size(), cv::Size(942, 489));
+}
+
+// A two-pair KITTI 2015 tree: one with ground truth in training/, one without in testing/.
+void write_kitti_2015(const fs::path& root) {
+  for (const char* d : {"training/image_2", "training/image_3", "training/disp_occ_0", "training/disp_noc_0",
+                        "testing/image_2", "testing/image_3"})
+    fs::create_directories(root / d);
+  cv::Mat image(4, 6, CV_8UC3, cv::Scalar(10, 20, 30));
+  for (const char* split : {"training", "testing"}) {
+    write_image((root / split / "image_2" / "000000_10.png").string(), image);
+    write_image((root / split / "image_3" / "000000_10.png").string(), image);
+    write_image((root / split / "image_2" / "000000_11.png").string(), image);  // flow frame: not a pair
+  }
+  cv::Mat occ(4, 6, CV_32FC1, cv::Scalar(12.5f));
+  occ.at<float>(0, 0) = std::numeric_limits<float>::quiet_NaN();
+  cv::Mat noc = occ.clone();
+  noc.at<float>(1, 2) = std::numeric_limits<float>::quiet_NaN();  // occluded
+  write_disparity_png((root / "training/disp_occ_0/000000_10.png").string(), occ);
+  write_disparity_png((root / "training/disp_noc_0/000000_10.png").string(), noc);
+}
+
+TEST(StereoDatasets, Kitti2015SyntheticTree) {
+  ScratchDir dir;
+  write_kitti_2015(dir.path());
+  const auto entries = list_stereo_dataset(StereoDatasetKind::Kitti2015, dir.path().string());
+  ASSERT_EQ(entries.size(), 2u);
+  EXPECT_EQ(entries[0].name, "testing/000000_10");
+  EXPECT_EQ(entries[1].name, "training/000000_10");
+  EXPECT_TRUE(read_stereo_sample(entries[0]).disparity.empty());
+  const auto s = read_stereo_sample(entries[1]);
+  ASSERT_EQ(s.disparity.type(), CV_32FC1);
+  EXPECT_TRUE(std::isnan(s.disparity.at<float>(0, 0)));
+  EXPECT_FLOAT_EQ(s.disparity.at<float>(2, 3), 12.5f);
+  ASSERT_EQ(s.nonocc.type(), CV_8UC1);
+  EXPECT_EQ(s.nonocc.at<uchar>(1, 2), 0);
+  EXPECT_EQ(s.nonocc.at<uchar>(0, 0), 0);
+  EXPECT_EQ(s.nonocc.at<uchar>(2, 3), 255);
+  EXPECT_EQ(cv::countNonZero(s.nonocc), 22);
+  // A split folder works as root too; 2012 folder names do not match a 2015 tree.
+  EXPECT_EQ(list_stereo_dataset(StereoDatasetKind::Kitti2015, (dir.path() / "training").string()).size(), 1u);
+  EXPECT_THROW(list_stereo_dataset(StereoDatasetKind::Kitti2012, dir.path().string()), std::runtime_error);
+}
+
+TEST(StereoDatasets, ErrorsNameTheFile) {
+  ScratchDir dir;
+  const std::string missing = dir.file("nowhere");
+  EXPECT_NE(message_of([&] { list_stereo_dataset(StereoDatasetKind::MiddEval3, missing); }).find(missing),
+            std::string::npos);
+
+  // Middlebury 2001 scene without a scale entry: the message names datasets.xml.
+  fs::create_directories(dir.path() / "mb" / "cones");
+  test::write_text(dir.file("mb/datasets.xml"),
+                   "<?xml version=\"1.0\"?>\n<opencv_storage>\n<datasets>\n<!-- name -->\n tsukuba \"16\" \"0\"\n"
+                   "</datasets>\n</opencv_storage>\n");
+  const cv::Mat grey(3, 3, CV_8UC1, cv::Scalar(40));
+  for (const char* f : {"im2.png", "im6.png", "disp2.png"}) write_image(dir.file(std::string("mb/cones/") + f), grey);
+  const std::string msg = message_of([&] { list_stereo_dataset(StereoDatasetKind::Middlebury2001, dir.file("mb")); });
+  EXPECT_NE(msg.find("datasets.xml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("cones"), std::string::npos) << msg;
+
+  // Missing right image: the read names it.
+  fs::create_directories(dir.path() / "ev" / "scene");
+  write_image(dir.file("ev/scene/im0.png"), grey);
+  write_image(dir.file("ev/scene/im1.png"), grey);
+  auto entries = list_stereo_dataset(StereoDatasetKind::MiddEval3, dir.file("ev"));
+  ASSERT_EQ(entries.size(), 1u);
+  fs::remove(dir.file("ev/scene/im1.png"));
+  EXPECT_NE(message_of([&] { read_stereo_sample(entries[0]); }).find("im1.png"), std::string::npos);
+}
+
+TEST(StereoDatasets, KindNamesRoundTrip) {
+  for (const auto kind : {StereoDatasetKind::Middlebury2001, StereoDatasetKind::SceneFlow, StereoDatasetKind::MiddEval3,
+                          StereoDatasetKind::Kitti2012, StereoDatasetKind::Kitti2015, StereoDatasetKind::Eth3dTwoView})
+    EXPECT_EQ(parse_stereo_dataset_kind(to_string(kind)), kind);
+  EXPECT_THROW(parse_stereo_dataset_kind("kitti"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace mlg_stereo

@@ -1,0 +1,106 @@
+// SGBM with stereo_image_proc defaults on a synthetic pair and on Middlebury 2001 tsukuba; the factory.
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/matchers/sgbm_matcher.hpp"
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "test_helpers.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+MatcherSpec sgbm_spec() {
+  MatcherSpec spec;
+  spec.backend = "sgbm";
+  return spec;
+}
+
+TEST(Sgbm, RecoversConstantShift) {
+  cv::Mat left, right;
+  test::make_shifted_pair(320, 240, 9, CV_8UC1, left, right);
+  MatchOptions options;
+  options.max_disparity = 20;  // rounded up to 32
+  const MatchResult r = create_matcher(sgbm_spec())->match(left, right, options);
+  ASSERT_EQ(r.disparity.type(), CV_32FC1);
+  ASSERT_EQ(r.disparity.size(), left.size());
+  EXPECT_EQ(r.max_disparity_used, 32);
+  int valid = 0, good = 0;
+  for (int y = 0; y < r.disparity.rows; ++y) {
+    for (int x = 0; x < r.disparity.cols; ++x) {
+      const float d = r.disparity.at<float>(y, x);
+      if (std::isnan(d)) continue;
+      ++valid;
+      good += std::abs(d - 9.f) <= 0.5f;
+    }
+  }
+  EXPECT_GT(valid, 0.7 * left.total()) << "valid pixels";
+  EXPECT_GT(good, 0.95 * valid) << "pixels within 0.5 px of 9";
+  // Columns left of the search range have no match: NaN, never a number below min_disparity.
+  EXPECT_TRUE(std::isnan(r.disparity.at<float>(120, 0)));
+}
+
+TEST(Sgbm, AcceptsColourAndSixteenBitInputs) {
+  cv::Mat left, right;
+  test::make_shifted_pair(160, 120, 5, CV_8UC3, left, right);
+  MatchOptions options;
+  options.max_disparity = 16;
+  auto matcher = create_matcher(sgbm_spec());
+  EXPECT_EQ(matcher->match(left, right, options).disparity.size(), left.size());
+  cv::Mat l16, r16;
+  to_grey8(left).convertTo(l16, CV_16U, 257.0);
+  to_grey8(right).convertTo(r16, CV_16U, 257.0);
+  EXPECT_EQ(matcher->match(l16, r16, options).disparity.size(), left.size());
+  EXPECT_THROW(matcher->match(left, right(cv::Rect(0, 0, 100, 100)), options), std::invalid_argument);
+}
+
+TEST(Sgbm, TsukubaBadTwoBelowTwentyPercent) {
+  const std::string dir = test::shared_data("middlebury2001/tsukuba/");
+  if (!std::filesystem::exists(dir + "im2.png")) GTEST_SKIP() << "../shared absent: " << dir;
+  const cv::Mat left = read_image(dir + "im2.png");
+  const cv::Mat right = read_image(dir + "im6.png");
+  const cv::Mat gt = read_image(dir + "disp2.png", cv::IMREAD_GRAYSCALE);  // disparity = value / 16
+  MatchOptions options;
+  options.max_disparity = 16;  // tsukuba's disparities lie in 0..15
+  const MatchResult r = create_matcher(sgbm_spec())->match(left, right, options);
+  int total = 0, bad = 0, missing = 0;
+  for (int y = 0; y < gt.rows; ++y) {
+    for (int x = 0; x < gt.cols; ++x) {
+      if (gt.at<uchar>(y, x) == 0) continue;
+      ++total;
+      const float d = r.disparity.at<float>(y, x);
+      missing += std::isnan(d);
+      bad += std::isnan(d) || std::abs(d - gt.at<uchar>(y, x) / 16.f) > 2.f;  // no estimate counts as bad
+    }
+  }
+  ASSERT_GT(total, 0);
+  const double bad2 = static_cast<double>(bad) / total;
+  std::cout << "tsukuba sgbm: bad-2 " << 100 * bad2 << "% (" << 100.0 * missing / total << "% without estimate)\n";
+  EXPECT_LT(bad2, 0.20);
+}
+
+TEST(MatcherFactory, UnknownBackendNamesValueAndAllowed) {
+  MatcherSpec spec;
+  spec.backend = "bm";
+  try {
+    create_matcher(spec);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("'bm'"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("mlg, sgbm, torchscript"), std::string::npos) << msg;
+  }
+}
+
+TEST(MatcherFactory, SgbmIsCpuOnly) {
+  MatcherSpec spec = sgbm_spec();
+  spec.device = "cuda";
+  EXPECT_THROW(create_matcher(spec), std::runtime_error);
+  EXPECT_EQ(create_matcher(sgbm_spec())->name(), "sgbm");
+}
+
+}  // namespace
+}  // namespace mlg_stereo

@@ -1,0 +1,194 @@
+// Scene generator: the right view is an exact re-rendering (warping it by the ground truth gives the left view
+// back on visible pixels), occlusions are marked, samples are deterministic and disparities stay in range.
+#include <chrono>
+#include <iostream>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "mlg_stereo/training/scene_generator.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+namespace F = torch::nn::functional;
+
+std::vector<int64_t> sizes(const torch::Tensor& t) { return t.sizes().vec(); }
+
+SceneGeneratorOptions exact_options() {
+  SceneGeneratorOptions o;
+  o.height = 128;
+  o.width = 256;
+  o.max_disparity = 64;
+  o.photometric = false;
+  return o;
+}
+
+// Bilinear sample of right [3, H, W] at (x - d, y); d: [1, H, W]. Columns outside [0, W-1] are clamped (the
+// callers only look at pixels whose x - d lies inside).
+torch::Tensor warp_right_to_left(const torch::Tensor& right, const torch::Tensor& disparity) {
+  const int64_t w = right.size(2);
+  const auto xs = (torch::arange(w, torch::kFloat).view({1, 1, w}) - disparity).clamp(0.0, w - 1.0);  // [1, H, W]
+  const auto x0 = xs.floor().clamp_max(w - 2.0);
+  const auto t = xs - x0;
+  const auto i0 = x0.to(torch::kLong).expand_as(right);
+  const auto a = right.gather(2, i0);
+  const auto b = right.gather(2, i0 + 1);
+  return a + (b - a) * t;
+}
+
+// [1, H, W] bool: valid pixels whose horizontal neighbours within 2 px are valid and on the same smooth
+// surface, so that the two right pixels bilinear warping reads show the same surface as the left pixel.
+torch::Tensor interior_of_valid(const torch::Tensor& valid, const torch::Tensor& disparity) {
+  const auto padded_valid = F::pad(valid.unsqueeze(0), F::PadFuncOptions({2, 2, 0, 0}).mode(torch::kReplicate));
+  const auto eroded = -F::max_pool2d(-padded_valid, F::MaxPool2dFuncOptions({1, 5}).stride(1)).squeeze(0);
+  const auto dx = (disparity.narrow(2, 1, disparity.size(2) - 1) - disparity.narrow(2, 0, disparity.size(2) - 1)).abs();
+  const auto jump = F::pad((dx > 0.5).to(torch::kFloat).unsqueeze(0), F::PadFuncOptions({1, 1, 0, 0}));  // edges
+  const auto near_jump = F::max_pool2d(F::pad(jump, F::PadFuncOptions({1, 1, 0, 0})),
+                                       F::MaxPool2dFuncOptions({1, 4}).stride(1)).squeeze(0);
+  return (eroded > 0.5) & (near_jump < 0.5);
+}
+
+TEST(SceneGenerator, ShapesRangesAndTypes) {
+  SceneGeneratorOptions o;  // defaults, photometric on
+  SceneGenerator generator(o, 11);
+  for (uint64_t i = 0; i < 3; ++i) {
+    const auto s = generator.sample(i);
+    ASSERT_EQ(sizes(s.left), (std::vector<int64_t>{3, 256, 512}));
+    ASSERT_EQ(sizes(s.right), (std::vector<int64_t>{3, 256, 512}));
+    ASSERT_EQ(sizes(s.disparity), (std::vector<int64_t>{1, 256, 512}));
+    ASSERT_EQ(sizes(s.valid), (std::vector<int64_t>{1, 256, 512}));
+    EXPECT_EQ(s.left.scalar_type(), torch::kFloat);
+    EXPECT_GE(s.left.min().item<float>(), 0.f);
+    EXPECT_LE(s.left.max().item<float>(), 255.f);
+    EXPECT_GE(s.right.min().item<float>(), 0.f);
+    EXPECT_LE(s.right.max().item<float>(), 255.f);
+    EXPECT_TRUE(torch::isfinite(s.disparity).all().item<bool>());
+    EXPECT_GE(s.disparity.min().item<float>(), o.min_disparity - 1e-4);
+    EXPECT_LE(s.disparity.max().item<float>(), o.max_disparity + 1e-4);
+    EXPECT_TRUE(((s.valid == 0) | (s.valid == 1)).all().item<bool>());
+    EXPECT_GT(s.left.std().item<float>(), 5.f) << "sample " << i << " is nearly uniform";
+  }
+}
+
+TEST(SceneGenerator, WarpingRightByGroundTruthReproducesLeft) {
+  SceneGenerator generator(exact_options(), 5);
+  for (uint64_t i = 0; i < 6; ++i) {
+    const auto s = generator.sample(i);
+    const auto interior = interior_of_valid(s.valid, s.disparity).expand_as(s.left);  // [3, H, W]
+    const auto error = (warp_right_to_left(s.right, s.disparity) - s.left).abs().masked_select(interior);
+    ASSERT_GT(interior.to(torch::kFloat).mean().item<float>(), 0.4f) << "sample " << i;
+    const float mean = error.mean().item<float>();
+    const float within_3 = (error < 3.0f).to(torch::kFloat).mean().item<float>();
+    EXPECT_LT(mean, 1.0f) << "sample " << i;
+    EXPECT_GT(within_3, 0.99f) << "sample " << i;
+  }
+}
+
+TEST(SceneGenerator, OccludedPixelsAreMarked) {
+  auto o = exact_options();
+  o.min_layers = 3;
+  SceneGenerator generator(o, 21);
+  int with_occlusions = 0;
+  for (uint64_t i = 0; i < 5; ++i) {
+    const auto s = generator.sample(i);
+    const int64_t w = s.disparity.size(2);
+    const auto x_right = torch::arange(w, torch::kFloat).view({1, 1, w}) - s.disparity;
+    const auto outside = x_right < 0;
+    // Out of the right image: always 0.
+    EXPECT_TRUE((s.valid.masked_select(outside) == 0).all().item<bool>()) << "sample " << i;
+    const auto occluded = (s.valid == 0) & outside.logical_not();
+    if (occluded.sum().item<int64_t>() < 20) continue;
+    ++with_occlusions;
+    // On occluded pixels the right view shows another surface: warping does not reproduce the left view.
+    const auto error = (warp_right_to_left(s.right, s.disparity) - s.left).abs().mean(0, true);
+    const auto valid_error = error.masked_select(s.valid > 0).mean().item<float>();
+    const auto occluded_error = error.masked_select(occluded).mean().item<float>();
+    EXPECT_GT(occluded_error, 4.0f * valid_error + 2.0f) << "sample " << i;
+  }
+  EXPECT_GE(with_occlusions, 4);
+}
+
+TEST(SceneGenerator, DeterministicPerIndex) {
+  SceneGenerator a(exact_options(), 3);
+  SceneGenerator b(exact_options(), 3);
+  SceneGenerator other_seed(exact_options(), 4);
+  const auto first = a.sample(7);
+  const auto again = a.sample(7);
+  const auto from_b = b.sample(7);
+  for (const auto* s : {&again, &from_b}) {
+    EXPECT_TRUE(torch::equal(first.left, s->left));
+    EXPECT_TRUE(torch::equal(first.right, s->right));
+    EXPECT_TRUE(torch::equal(first.disparity, s->disparity));
+    EXPECT_TRUE(torch::equal(first.valid, s->valid));
+  }
+  EXPECT_FALSE(torch::equal(first.left, other_seed.sample(7).left));
+  EXPECT_FALSE(torch::equal(first.left, a.sample(8).left));
+  // next() walks the indices from 0.
+  EXPECT_TRUE(torch::equal(a.next().disparity, b.sample(0).disparity));
+  EXPECT_TRUE(torch::equal(a.next().disparity, b.sample(1).disparity));
+
+  auto photometric = exact_options();
+  photometric.photometric = true;
+  EXPECT_TRUE(torch::equal(SceneGenerator(photometric, 9).sample(2).right, SceneGenerator(photometric, 9).sample(2).right));
+}
+
+TEST(SceneGenerator, FrontoParallelOnlyGivesPiecewiseConstantDisparity) {
+  auto o = exact_options();
+  o.slanted = false;
+  o.curved = false;
+  o.max_layers = 4;
+  SceneGenerator generator(o, 2);
+  for (uint64_t i = 0; i < 3; ++i) {
+    const auto sorted = std::get<0>(generator.sample(i).disparity.flatten().sort());
+    const int64_t n = sorted.numel();
+    const int64_t levels = (sorted.narrow(0, 1, n - 1) != sorted.narrow(0, 0, n - 1)).sum().item<int64_t>() + 1;
+    EXPECT_LE(levels, o.max_layers + 1) << "sample " << i;
+  }
+}
+
+TEST(SceneGenerator, DisparityRangeFollowsOptions) {
+  auto o = exact_options();
+  o.min_disparity = 4;
+  o.max_disparity = 20;
+  SceneGenerator generator(o, 8);
+  for (uint64_t i = 0; i < 4; ++i) {
+    const auto d = generator.sample(i).disparity;
+    EXPECT_GE(d.min().item<float>(), 4.f - 1e-4);
+    EXPECT_LE(d.max().item<float>(), 20.f + 1e-4);
+  }
+}
+
+TEST(SceneGenerator, RejectsInconsistentOptions) {
+  auto o = exact_options();
+  o.max_disparity = o.min_disparity;
+  EXPECT_THROW(SceneGenerator(o, 0), std::invalid_argument);
+  o = exact_options();
+  o.min_layers = 5;
+  o.max_layers = 2;
+  EXPECT_THROW(SceneGenerator(o, 0), std::invalid_argument);
+  o = exact_options();
+  o.max_horizontal_slope = 1.0;
+  EXPECT_THROW(SceneGenerator(o, 0), std::invalid_argument);
+}
+
+// Speed of a default 256x512 sample (photometric on) on one intra-op thread.
+TEST(SceneGenerator, SpeedOfDefaultSample) {
+  const int threads = at::get_num_threads();
+  at::set_num_threads(1);
+  SceneGenerator generator(SceneGeneratorOptions{}, 1);
+  generator.sample(0);  // warm-up
+  const int n = 5;
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 1; i <= n; ++i) generator.sample(static_cast<uint64_t>(i));
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count() / n;
+  at::set_num_threads(threads);
+  std::cout << "[ timing ] 256x512 sample, 1 thread: " << ms << " ms\n";
+  RecordProperty("ms_per_sample", std::to_string(ms));
+  EXPECT_LT(ms, 3000.0);  // loose: shared CI machines; the target is well under 1 s
+}
+
+}  // namespace
+}  // namespace mlg_stereo
