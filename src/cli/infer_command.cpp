@@ -18,10 +18,7 @@
 #include "mlg_stereo/io/pfm.hpp"
 #include "mlg_stereo/io/ply.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
-
-#ifndef MLG_SHARE_DIRS
-#define MLG_SHARE_DIRS ""
-#endif
+#include "mlg_stereo/network/model_config.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -110,13 +107,12 @@ std::optional<StereoCalibration> calibration(const cli::ParsedArgs& a) {
   return c;
 }
 
-// models/mlg_stereo_default.safetensors in the first share folder that has one; empty when none does.
-std::string default_model() {
-  std::stringstream dirs(MLG_SHARE_DIRS);
-  std::string dir;
-  while (std::getline(dirs, dir, ';')) {
-    if (dir.empty()) continue;
+// models/mlg_stereo_default.safetensors in the first share folder that has one (the same folders, in the same
+// order, as the configurations are searched); empty when none does. `searched` lists the folders tried.
+std::string default_model(std::string& searched) {
+  for (const std::string& dir : share_directories()) {
     const fs::path candidate = fs::path(dir) / "models" / "mlg_stereo_default.safetensors";
+    searched += (searched.empty() ? "" : ", ") + candidate.string();
     std::error_code ec;
     if (fs::is_regular_file(candidate, ec)) return candidate.string();
   }
@@ -134,10 +130,11 @@ void resolve_model(const cli::ParsedArgs& a, MatcherSpec& spec) {
     std::cerr << "infer: warning: --model/--config are ignored by the sgbm backend\n";
   }
   if (spec.backend != "mlg" || !spec.model.empty() || !spec.config.empty()) return;
-  spec.model = default_model();
+  std::string searched;
+  spec.model = default_model(searched);
   if (spec.model.empty()) {
-    throw std::runtime_error("no default model is shipped yet (looked for models/mlg_stereo_default.safetensors in " +
-                             std::string(MLG_SHARE_DIRS) + "): pass --model FILE, or --config NAME for random weights");
+    throw std::runtime_error("no default model is shipped yet (looked for " + (searched.empty() ? "none" : searched) +
+                             "): pass --model FILE, or --config NAME for random weights");
   }
 }
 

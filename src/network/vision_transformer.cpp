@@ -34,7 +34,7 @@ torch::Tensor VisionTransformerImpl::interpolate_grid(int64_t rows, int64_t cols
     opts.size(std::vector<int64_t>{rows, cols}).antialias(config_.registers_antialias);
   } else {
     // The official "interpolate_offset" of 0.1: scale factors, not sizes, decide the sampling positions.
-    opts.scale_factor(std::vector<double>{(rows + 0.1) / m, (cols + 0.1) / m});
+    opts.scale_factor(std::vector<double>{(rows + 0.1) / m, (cols + 0.1) / m}).recompute_scale_factor(false);
   }
   auto resized = F::interpolate(grid, opts);  // 1 x D x rows x cols
   TORCH_CHECK(resized.size(2) == rows && resized.size(3) == cols, "position embedding resized to ",

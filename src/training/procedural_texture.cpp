@@ -70,7 +70,8 @@ NoiseField random_noise(SceneRandom& rng, at::Generator& generator, int64_t chan
 // Worst-case gradient magnitude of a noise field, per px.
 double max_noise_slope(const NoiseField& field) {
   double slope = 0.0;
-  for (size_t i = 0; i < field.wavelengths.size(); ++i) slope += field.amplitudes[i] * kNoiseMaxSlope / field.wavelengths[i];
+  for (size_t i = 0; i < field.wavelengths.size(); ++i)
+    slope += field.amplitudes[i] * kNoiseMaxSlope / field.wavelengths[i];
   return slope;
 }
 

@@ -142,7 +142,8 @@ torch::Tensor visible_in_right(const std::vector<SceneLayer>& layers, const Rend
   auto valid = (x_right >= 0.0) & (x_right <= static_cast<double>(width - 1));
   for (size_t i = 0; i < layers.size(); ++i) {
     const auto& layer = layers[i];
-    const Box rows = layer_box(layer, false, height, width);  // rows are shared by both views (rectified)
+    // The right-view box: a layer outside the left image can still cover points of the right view.
+    const Box rows = layer_box(layer, true, height, width);
     if (rows.empty()) continue;
     const int64_t h = rows.height();
     const auto y = torch::arange(rows.y0, rows.y1 + 1, options).view({h, 1});
@@ -223,6 +224,7 @@ StereoSample SceneGenerator::sample(uint64_t index) const {
     sample.right = apply_photometric(sample.right, rng, generator, options_);
   }
   sample.disparity = left.disparity.unsqueeze(0);
+  sample.surface = left.label.unsqueeze(0);
   sample.valid = visible_in_right(layers, left, options_.occlusion_tolerance, options).unsqueeze(0).to(torch::kFloat);
   return sample;
 }

@@ -11,10 +11,24 @@ constexpr double kPi = 3.14159265358979323846;
 
 enum class SurfaceKind { Fronto, Slanted, Curved };
 
+double horizontal_slope(const DisparitySurface& s, double ex, double ey) {
+  return std::abs(s.b) + 2.0 * std::abs(s.e) * ex + std::abs(s.g) * ey;
+}
+
+// A surface with dd/dx = s appears (1 - s) times narrower in the right view, so its texture's band limit is
+// widened by 1 / (1 - s) to hold in both views.
+TextureLimits texture_limits_for(const DisparitySurface& surface, const LayerShape& shape, const LayerLimits& limits) {
+  const double stretch = 1.0 / (1.0 - std::min(horizontal_slope(surface, shape.ex, shape.ey), 0.9));
+  TextureLimits t = limits.texture;
+  t.min_wavelength *= stretch;
+  t.min_edge_width *= stretch;
+  return t;
+}
+
 // Fits the surface to the generator's limits over its box: first the horizontal slope (invertibility and a
 // bounded stretch between the views), then the disparity range.
 void constrain_surface(DisparitySurface& s, double ex, double ey, const LayerLimits& limits) {
-  const double slope = std::abs(s.b) + 2.0 * std::abs(s.e) * ex + std::abs(s.g) * ey;
+  const double slope = horizontal_slope(s, ex, ey);
   if (slope > limits.max_horizontal_slope) {
     const double k = limits.max_horizontal_slope / slope;
     s.b *= k;
@@ -232,7 +246,8 @@ SceneLayer random_background(SceneRandom& rng, at::Generator& generator, const L
   const double range = limits.max_disparity - limits.min_disparity;
   const double d0 = limits.min_disparity + rng.uniform(0.0, 0.3) * range;
   layer.surface = random_surface(rng, kind, d0, shape, limits);
-  layer.texture = random_texture(rng, generator, limits.texture, device);
+  layer.texture =
+      random_texture(rng, generator, texture_limits_for(layer.surface, layer.shape, limits), device);
   return layer;
 }
 
@@ -251,7 +266,8 @@ SceneLayer random_foreground(SceneRandom& rng, at::Generator& generator, const L
   const double lo = std::min(min_d0, limits.max_disparity);
   const double d0 = lo + (limits.max_disparity - lo) * std::pow(rng.uniform(), 1.5);
   layer.surface = random_surface(rng, kind, d0, layer.shape, limits);
-  layer.texture = random_texture(rng, generator, limits.texture, device);
+  layer.texture =
+      random_texture(rng, generator, texture_limits_for(layer.surface, layer.shape, limits), device);
   return layer;
 }
 

@@ -59,6 +59,9 @@ struct StereoSample {
   // [1, H, W] float: 1 where the left pixel's surface point is visible in the right view (not occluded and
   // 0 <= x - d <= W - 1), 0 elsewhere.
   torch::Tensor valid;
+  // [1, H, W] int64: which surface each left pixel shows (0 = back plane, then the layers in drawing order).
+  // Object boundaries for boundary-aware losses, and what the exactness tests erode by.
+  torch::Tensor surface;
 };
 
 class SceneGenerator {
@@ -66,9 +69,10 @@ class SceneGenerator {
   // Throws std::invalid_argument for inconsistent options (sizes, disparity range, layer counts, slopes).
   explicit SceneGenerator(SceneGeneratorOptions options, uint64_t seed = 0);
 
-  // sample(0), sample(1), ... in turn.
+  // sample(0), sample(1), ... in turn (not thread-safe: one generator per loader thread, or use sample()).
   StereoSample next();
-  // Deterministic: the same (seed, index) gives the same sample on any machine with the same libtorch.
+  // Deterministic: the same (seed, index) gives the same sample with the same libtorch version. Const and
+  // free of shared state, so data-loader threads may call it concurrently with distinct indices.
   StereoSample sample(uint64_t index) const;
 
   const SceneGeneratorOptions& options() const { return options_; }

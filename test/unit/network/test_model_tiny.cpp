@@ -55,8 +55,10 @@ TEST(ModelTiny, DeterministicAndSettingsChangeBetweenCalls) {
   auto wider = model->forward(l, r, settings(3, 32));
   EXPECT_EQ(a.max_disparity_used, 128);
   EXPECT_EQ(wider.max_disparity_used, 32);
-  // Width 160 allows at most 160 / 4 = 40 bins, rounded down to 32: 128 px.
-  EXPECT_EQ(model->forward(l, r, settings(1, 768)).max_disparity_used, 128);
+  // Width 160 allows at most 160 / 4 = 40 bins (a multiple of 8): 160 px.
+  EXPECT_EQ(model->forward(l, r, settings(1, 768)).max_disparity_used, 160);
+  // Width 100 pads to 128: 32 bins, 128 px.
+  EXPECT_EQ(model->forward(image(64, 100, 1), image(64, 100, 2), settings(1, 768)).max_disparity_used, 128);
 }
 
 TEST(ModelTiny, RejectsBadSettingsAndInputs) {

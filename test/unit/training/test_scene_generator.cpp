@@ -1,7 +1,9 @@
 // Scene generator: the right view is an exact re-rendering (warping it by the ground truth gives the left view
 // back on visible pixels), occlusions are marked, samples are deterministic and disparities stay in range.
 #include <chrono>
+#include <ctime>
 #include <iostream>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -12,18 +14,23 @@
 namespace mlg_stereo {
 namespace {
 
-namespace F = torch::nn::functional;
 
 std::vector<int64_t> sizes(const torch::Tensor& t) { return t.sizes().vec(); }
 
+// No photometric change, so the right view is an exact re-rendering of the scene. Textures are band-limited a
+// little more than by default (6 px wavelength, 3 px edges) so that the tests' bilinear warp is itself accurate
+// to well under 3 levels; at the defaults full-contrast 7-10 px stripes alone give bilinear errors of 4-5 levels.
 SceneGeneratorOptions exact_options() {
   SceneGeneratorOptions o;
   o.height = 128;
   o.width = 256;
   o.max_disparity = 64;
   o.photometric = false;
+  o.min_texture_wavelength = 6.0;
+  o.min_edge_width = 3.0;
   return o;
 }
+
 
 // Bilinear sample of right [3, H, W] at (x - d, y); d: [1, H, W]. Columns outside [0, W-1] are clamped (the
 // callers only look at pixels whose x - d lies inside).
@@ -38,16 +45,21 @@ torch::Tensor warp_right_to_left(const torch::Tensor& right, const torch::Tensor
   return a + (b - a) * t;
 }
 
-// [1, H, W] bool: valid pixels whose horizontal neighbours within 2 px are valid and on the same smooth
-// surface, so that the two right pixels bilinear warping reads show the same surface as the left pixel.
-torch::Tensor interior_of_valid(const torch::Tensor& valid, const torch::Tensor& disparity) {
-  const auto padded_valid = F::pad(valid.unsqueeze(0), F::PadFuncOptions({2, 2, 0, 0}).mode(torch::kReplicate));
-  const auto eroded = -F::max_pool2d(-padded_valid, F::MaxPool2dFuncOptions({1, 5}).stride(1)).squeeze(0);
-  const auto dx = (disparity.narrow(2, 1, disparity.size(2) - 1) - disparity.narrow(2, 0, disparity.size(2) - 1)).abs();
-  const auto jump = F::pad((dx > 0.5).to(torch::kFloat).unsqueeze(0), F::PadFuncOptions({1, 1, 0, 0}));  // edges
-  const auto near_jump = F::max_pool2d(F::pad(jump, F::PadFuncOptions({1, 1, 0, 0})),
-                                       F::MaxPool2dFuncOptions({1, 4}).stride(1)).squeeze(0);
-  return (eroded > 0.5) & (near_jump < 0.5);
+// [1, H, W] bool: valid pixels whose horizontal neighbours within 2 px are valid and show the same surface, so
+// that the two right pixels bilinear warping reads show the surface point of the left pixel (with
+// |dd/dx| <= 0.35 they come from within 1 / (1 - 0.35) < 2 px of it).
+torch::Tensor interior_of_valid(const torch::Tensor& valid, const torch::Tensor& surface) {
+  const int64_t w = valid.size(2);
+  auto ok = valid > 0.5;
+  for (int64_t k = 1; k <= 2; ++k) {
+    const auto pair = (valid.narrow(2, 0, w - k) > 0.5) & (valid.narrow(2, k, w - k) > 0.5) &
+                      (surface.narrow(2, 0, w - k) == surface.narrow(2, k, w - k));  // pixels x and x + k
+    ok.narrow(2, 0, w - k).logical_and_(pair);
+    ok.narrow(2, k, w - k).logical_and_(pair);
+    ok.narrow(2, 0, k).fill_(false);
+    ok.narrow(2, w - k, k).fill_(false);
+  }
+  return ok;
 }
 
 TEST(SceneGenerator, ShapesRangesAndTypes) {
@@ -69,20 +81,41 @@ TEST(SceneGenerator, ShapesRangesAndTypes) {
     EXPECT_LE(s.disparity.max().item<float>(), o.max_disparity + 1e-4);
     EXPECT_TRUE(((s.valid == 0) | (s.valid == 1)).all().item<bool>());
     EXPECT_GT(s.left.std().item<float>(), 5.f) << "sample " << i << " is nearly uniform";
+    ASSERT_EQ(sizes(s.surface), (std::vector<int64_t>{1, 256, 512}));
+    EXPECT_EQ(s.surface.scalar_type(), torch::kLong);
+    EXPECT_GE(s.surface.min().item<int64_t>(), 0);
+    EXPECT_LE(s.surface.max().item<int64_t>(), o.max_layers);
   }
+}
+
+// Mean and fraction below 3 levels of |bilinear warp of right - left| on interior valid pixels.
+std::pair<float, float> warp_error(const StereoSample& s) {
+  const auto interior = interior_of_valid(s.valid, s.surface).expand_as(s.left);  // [3, H, W]
+  EXPECT_GT(interior.to(torch::kFloat).mean().item<float>(), 0.4f) << "too few interior pixels to judge";
+  const auto error = (warp_right_to_left(s.right, s.disparity) - s.left).abs().masked_select(interior);
+  return {error.mean().item<float>(), (error < 3.0f).to(torch::kFloat).mean().item<float>()};
 }
 
 TEST(SceneGenerator, WarpingRightByGroundTruthReproducesLeft) {
   SceneGenerator generator(exact_options(), 5);
-  for (uint64_t i = 0; i < 6; ++i) {
-    const auto s = generator.sample(i);
-    const auto interior = interior_of_valid(s.valid, s.disparity).expand_as(s.left);  // [3, H, W]
-    const auto error = (warp_right_to_left(s.right, s.disparity) - s.left).abs().masked_select(interior);
-    ASSERT_GT(interior.to(torch::kFloat).mean().item<float>(), 0.4f) << "sample " << i;
-    const float mean = error.mean().item<float>();
-    const float within_3 = (error < 3.0f).to(torch::kFloat).mean().item<float>();
+  for (uint64_t i = 0; i < 8; ++i) {
+    const auto [mean, within_3] = warp_error(generator.sample(i));
     EXPECT_LT(mean, 1.0f) << "sample " << i;
     EXPECT_GT(within_3, 0.99f) << "sample " << i;
+  }
+}
+
+// Default band limits: exact geometry, but sharper texture than bilinear warping reproduces everywhere.
+TEST(SceneGenerator, WarpingWithDefaultTexturesIsClose) {
+  auto o = exact_options();
+  const SceneGeneratorOptions defaults;
+  o.min_texture_wavelength = defaults.min_texture_wavelength;
+  o.min_edge_width = defaults.min_edge_width;
+  SceneGenerator generator(o, 5);
+  for (uint64_t i = 0; i < 8; ++i) {
+    const auto [mean, within_3] = warp_error(generator.sample(i));
+    EXPECT_LT(mean, 1.0f) << "sample " << i;
+    EXPECT_GT(within_3, 0.95f) << "sample " << i;
   }
 }
 
@@ -131,7 +164,8 @@ TEST(SceneGenerator, DeterministicPerIndex) {
 
   auto photometric = exact_options();
   photometric.photometric = true;
-  EXPECT_TRUE(torch::equal(SceneGenerator(photometric, 9).sample(2).right, SceneGenerator(photometric, 9).sample(2).right));
+  EXPECT_TRUE(
+      torch::equal(SceneGenerator(photometric, 9).sample(2).right, SceneGenerator(photometric, 9).sample(2).right));
 }
 
 TEST(SceneGenerator, FrontoParallelOnlyGivesPiecewiseConstantDisparity) {
@@ -173,7 +207,8 @@ TEST(SceneGenerator, RejectsInconsistentOptions) {
   EXPECT_THROW(SceneGenerator(o, 0), std::invalid_argument);
 }
 
-// Speed of a default 256x512 sample (photometric on) on one intra-op thread.
+// Speed of a default 256x512 sample (photometric on) on one intra-op thread. CPU time is what the target
+// (well under 1 s) is about; wall time is printed too but depends on how busy the machine is.
 TEST(SceneGenerator, SpeedOfDefaultSample) {
   const int threads = at::get_num_threads();
   at::set_num_threads(1);
@@ -181,13 +216,15 @@ TEST(SceneGenerator, SpeedOfDefaultSample) {
   generator.sample(0);  // warm-up
   const int n = 5;
   const auto start = std::chrono::steady_clock::now();
+  const std::clock_t cpu_start = std::clock();
   for (int i = 1; i <= n; ++i) generator.sample(static_cast<uint64_t>(i));
-  const double ms =
+  const double cpu_ms = 1000.0 * static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC / n;
+  const double wall_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count() / n;
   at::set_num_threads(threads);
-  std::cout << "[ timing ] 256x512 sample, 1 thread: " << ms << " ms\n";
-  RecordProperty("ms_per_sample", std::to_string(ms));
-  EXPECT_LT(ms, 3000.0);  // loose: shared CI machines; the target is well under 1 s
+  std::cout << "[ timing ] 256x512 sample, 1 thread: " << cpu_ms << " ms CPU, " << wall_ms << " ms wall\n";
+  RecordProperty("cpu_ms_per_sample", std::to_string(cpu_ms));
+  EXPECT_LT(cpu_ms, 1000.0);
 }
 
 }  // namespace
