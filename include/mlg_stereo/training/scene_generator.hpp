@@ -72,7 +72,9 @@ class SceneGenerator {
   // sample(0), sample(1), ... in turn (not thread-safe: one generator per loader thread, or use sample()).
   StereoSample next();
   // Deterministic: the same (seed, index) gives the same sample with the same libtorch version. Const and
-  // free of shared state, so data-loader threads may call it concurrently with distinct indices.
+  // free of shared state, so data-loader threads may call it concurrently with distinct indices. It runs many
+  // small tensor ops: loader threads are best run with at::set_num_threads(1) (about 0.3 s of one core at
+  // 256x512), as OpenMP barriers on a busy machine slow it down many times over.
   StereoSample sample(uint64_t index) const;
 
   const SceneGeneratorOptions& options() const { return options_; }

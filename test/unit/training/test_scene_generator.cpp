@@ -17,6 +17,15 @@ namespace {
 
 std::vector<int64_t> sizes(const torch::Tensor& t) { return t.sizes().vec(); }
 
+// Every test in this binary runs on one intra-op thread: on a busy shared machine OpenMP barriers make the
+// generator's many small ops far slower with 2 threads than with 1 (22 s instead of 1.6 s for three samples).
+class SingleThreadEnvironment : public ::testing::Environment {
+ public:
+  void SetUp() override { at::set_num_threads(1); }
+};
+::testing::Environment* const single_thread_environment =
+    ::testing::AddGlobalTestEnvironment(new SingleThreadEnvironment);
+
 // No photometric change, so the right view is an exact re-rendering of the scene. Textures are band-limited a
 // little more than by default (6 px wavelength, 3 px edges) so that the tests' bilinear warp is itself accurate
 // to well under 3 levels; at the defaults full-contrast 7-10 px stripes alone give bilinear errors of 4-5 levels.
@@ -207,11 +216,9 @@ TEST(SceneGenerator, RejectsInconsistentOptions) {
   EXPECT_THROW(SceneGenerator(o, 0), std::invalid_argument);
 }
 
-// Speed of a default 256x512 sample (photometric on) on one intra-op thread. CPU time is what the target
-// (well under 1 s) is about; wall time is printed too but depends on how busy the machine is.
+// Speed of a default 256x512 sample (photometric on) on one intra-op thread (see SingleThreadEnvironment). CPU
+// time is what the target (well under 1 s) is about; wall time is printed too but depends on the machine's load.
 TEST(SceneGenerator, SpeedOfDefaultSample) {
-  const int threads = at::get_num_threads();
-  at::set_num_threads(1);
   SceneGenerator generator(SceneGeneratorOptions{}, 1);
   generator.sample(0);  // warm-up
   const int n = 5;
@@ -221,7 +228,6 @@ TEST(SceneGenerator, SpeedOfDefaultSample) {
   const double cpu_ms = 1000.0 * static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC / n;
   const double wall_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count() / n;
-  at::set_num_threads(threads);
   std::cout << "[ timing ] 256x512 sample, 1 thread: " << cpu_ms << " ms CPU, " << wall_ms << " ms wall\n";
   RecordProperty("cpu_ms_per_sample", std::to_string(cpu_ms));
   EXPECT_LT(cpu_ms, 1000.0);
