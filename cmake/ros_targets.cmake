@@ -41,7 +41,9 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_ros_units test/ros/ros_units_test.cpp)
   if(TARGET test_ros_units)
     target_compile_options(test_ros_units PRIVATE ${MLG_WARNINGS})
-    target_link_libraries(test_ros_units mlg_stereo_nodelet)
+    # Debian's catkin links gtest without its main().
+    find_package(GTest REQUIRED)
+    target_link_libraries(test_ros_units mlg_stereo_nodelet GTest::gtest_main)
   endif()
   # Node-level tests: python test nodes against the nodelet (sgbm, tiny images) under rostest.
   set(MLG_ROSTEST_DEPS mlg_stereo_nodelet stereo_depth_node)
