@@ -10,8 +10,11 @@ export PATH=/usr/bin:$PATH
 if [ -f build/devel/setup.bash ]; then
   # catkin's test executables are not part of `all`.
   cmake --build build --target tests -j"$(nproc)"
+  # catkin's setup scripts read unset variables.
+  set +u
   # shellcheck disable=SC1091
   source build/devel/setup.bash
+  set -u
 fi
 cd build
 ctest --output-on-failure
