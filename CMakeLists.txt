@@ -27,15 +27,13 @@ set(MLG_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter)
 # Directories searched at run time for config/ and models/ (source tree first, then the install prefix),
 # separated by colons (a semicolon would split the CMake list).
 set(MLG_SHARE_DIRS "${CMAKE_CURRENT_SOURCE_DIR}:${CMAKE_INSTALL_PREFIX}/share/mlg_stereo")
-# Escaped so that the ';' survives target_compile_definitions (a list) and reaches the compiler intact.
-string(REPLACE ";" "\\;" MLG_SHARE_DIRS_DEFINE "${MLG_SHARE_DIRS}")
 
 function(mlg_library name)
   cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
   add_library(${name} STATIC ${A_SOURCES})
   target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_compile_options(${name} PRIVATE ${MLG_WARNINGS})
-  target_compile_definitions(${name} PRIVATE "MLG_SHARE_DIRS=\"${MLG_SHARE_DIRS_DEFINE}\"")
+  target_compile_definitions(${name} PRIVATE "MLG_SHARE_DIRS=\"${MLG_SHARE_DIRS}\"")
   target_link_libraries(${name} PUBLIC ${A_LIBS})
   # Parsing torch/torch.h costs ~15 s per translation unit; a precompiled header makes that once per target.
   target_precompile_headers(${name} PRIVATE <torch/torch.h>)
@@ -68,7 +66,6 @@ endif()
 add_executable(mlg_stereo_cli ${CLI_SOURCES})
 set_target_properties(mlg_stereo_cli PROPERTIES OUTPUT_NAME mlg_stereo)
 target_compile_options(mlg_stereo_cli PRIVATE ${MLG_WARNINGS})
-target_compile_definitions(mlg_stereo_cli PRIVATE "MLG_SHARE_DIRS=\"${MLG_SHARE_DIRS_DEFINE}\"")
 target_link_libraries(mlg_stereo_cli PRIVATE ${MLG_CLI_LIB})
 target_precompile_headers(mlg_stereo_cli PRIVATE <torch/torch.h>)
 if(MLG_WITH_ROS)
