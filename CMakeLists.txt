@@ -68,6 +68,10 @@ set_target_properties(mlg_stereo_cli PROPERTIES OUTPUT_NAME mlg_stereo)
 target_compile_options(mlg_stereo_cli PRIVATE ${MLG_WARNINGS})
 target_link_libraries(mlg_stereo_cli PRIVATE ${MLG_CLI_LIB})
 target_precompile_headers(mlg_stereo_cli PRIVATE <torch/torch.h>)
+# A CUDA build of libtorch: the benchmark reads the caching allocator's peak statistics.
+if(TORCH_CUDA_LIBRARIES)
+  target_compile_definitions(mlg_stereo_cli PRIVATE MLG_STEREO_HAVE_CUDA=1)
+endif()
 if(MLG_WITH_ROS)
   # rosrun finds executables in the package's libexec folder.
   set_target_properties(mlg_stereo_cli PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -107,18 +107,6 @@ std::optional<StereoCalibration> calibration(const cli::ParsedArgs& a) {
   return c;
 }
 
-// models/mlg_stereo_default.safetensors in the first share folder that has one (the same folders, in the same
-// order, as the configurations are searched); empty when none does. `searched` lists the folders tried.
-std::string default_model(std::string& searched) {
-  for (const std::string& dir : share_directories()) {
-    const fs::path candidate = fs::path(dir) / "models" / "mlg_stereo_default.safetensors";
-    searched += (searched.empty() ? "" : ", ") + candidate.string();
-    std::error_code ec;
-    if (fs::is_regular_file(candidate, ec)) return candidate.string();
-  }
-  return "";
-}
-
 void resolve_model(const cli::ParsedArgs& a, MatcherSpec& spec) {
   spec.model = a.value("model");
   spec.config = a.value("config");
@@ -131,7 +119,7 @@ void resolve_model(const cli::ParsedArgs& a, MatcherSpec& spec) {
   }
   if (spec.backend != "mlg" || !spec.model.empty() || !spec.config.empty()) return;
   std::string searched;
-  spec.model = default_model(searched);
+  spec.model = find_default_model(&searched);
   if (spec.model.empty()) {
     throw std::runtime_error("no default model is shipped yet (looked for " + (searched.empty() ? "none" : searched) +
                              "): pass --model FILE, or --config NAME for random weights");

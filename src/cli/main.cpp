@@ -12,12 +12,15 @@ struct Command {
   const char* summary;
 };
 
-// Commands built into this binary. infer (and later eval) need OpenCV, which CMake may leave out.
+// Commands built into this binary. infer and eval need OpenCV, which CMake may leave out.
 const Command kCommands[] = {
 #ifdef MLG_STEREO_HAVE_OPENCV
     {"infer", mlg_stereo::run_infer_command, "disparity, depth and point cloud for one stereo pair"},
+    {"eval", mlg_stereo::run_eval_command, "metrics of one or more backends on a dataset with ground truth"},
 #endif
     {"info", mlg_stereo::run_info_command, "describe a model file, the build and the devices"},
+    {"bench", mlg_stereo::run_bench_command, "time each network stage against SGBM, with peak memory"},
+    {"train", mlg_stereo::run_train_command, "train a model on generated scenes and dataset folders"},
 };
 
 void print_usage(std::ostream& out) {

@@ -50,4 +50,32 @@ cv::Mat colorize_disparity(const cv::Mat& disparity, double max_value) {
   return color;
 }
 
+cv::Mat colorize_disparity_error(const cv::Mat& prediction, const cv::Mat& ground_truth) {
+  if (prediction.type() != CV_32FC1 || ground_truth.type() != CV_32FC1 || prediction.size() != ground_truth.size()) {
+    throw std::invalid_argument("colorize_disparity_error: prediction and ground truth must be CV_32FC1 of one size");
+  }
+  static const cv::Vec3b kNoTruth(0, 0, 0), kHole(255, 0, 255);
+  static const float kBounds[] = {0.5f, 1.0f, 2.0f, 3.0f};
+  static const cv::Vec3b kBands[] = {{0, 100, 0}, {0, 200, 0}, {0, 230, 230}, {0, 140, 255}, {0, 0, 255}};
+  cv::Mat out(prediction.size(), CV_8UC3);
+  for (int y = 0; y < out.rows; ++y) {
+    const float* p = prediction.ptr<float>(y);
+    const float* g = ground_truth.ptr<float>(y);
+    auto* o = out.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < out.cols; ++x) {
+      if (!std::isfinite(g[x])) {
+        o[x] = kNoTruth;
+      } else if (!std::isfinite(p[x])) {
+        o[x] = kHole;
+      } else {
+        const float e = std::abs(p[x] - g[x]);
+        int band = 0;
+        while (band < 4 && e >= kBounds[band]) ++band;
+        o[x] = kBands[band];
+      }
+    }
+  }
+  return out;
+}
+
 }  // namespace mlg_stereo

@@ -1,10 +1,12 @@
 // create_matcher(): the one place that maps a backend name to its implementation.
+#include <filesystem>
 #include <stdexcept>
 
 #include "mlg_stereo/matchers/mlg_matcher.hpp"
 #include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/matchers/torchscript_matcher.hpp"
+#include "mlg_stereo/network/model_config.hpp"
 
 namespace mlg_stereo {
 
@@ -13,6 +15,16 @@ std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec) {
   if (spec.backend == "sgbm") return create_sgbm_matcher(spec);
   if (spec.backend == "torchscript") return create_torchscript_matcher(spec);
   throw std::runtime_error("unknown matcher backend '" + spec.backend + "' (allowed: mlg, sgbm, torchscript)");
+}
+
+std::string find_default_model(std::string* searched) {
+  for (const std::string& dir : share_directories()) {
+    const auto candidate = std::filesystem::path(dir) / "models" / "mlg_stereo_default.safetensors";
+    if (searched) *searched += (searched->empty() ? "" : ", ") + candidate.string();
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(candidate, ec)) return candidate.string();
+  }
+  return "";
 }
 
 }  // namespace mlg_stereo

@@ -110,7 +110,16 @@ std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
     auto loaded = load_model(spec.model);
     return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model);
   }
-  if (spec.config.empty()) throw std::runtime_error("mlg: no model file and no configuration given");
+  if (spec.config.empty()) {
+    std::string searched;
+    const auto shipped = find_default_model(&searched);
+    if (shipped.empty()) {
+      throw std::runtime_error("mlg: no model file given and no default model found (looked for " + searched +
+                               "): pass a model file, or a configuration name for random weights");
+    }
+    auto loaded = load_model(shipped);
+    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, shipped);
+  }
   std::cerr << "warning: mlg backend runs configuration '" << spec.config
             << "' with RANDOM weights: the output is not depth (plumbing and speed checks only)\n";
   return std::make_unique<MlgMatcher>(create_model(load_builtin_config(spec.config)), device, dtype,

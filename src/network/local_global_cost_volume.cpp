@@ -14,7 +14,7 @@ LocalGlobalCostVolumeImpl::LocalGlobalCostVolumeImpl(const ModelConfig& config)
 
 LocalGlobalCostVolumeOutput LocalGlobalCostVolumeImpl::forward(const std::vector<torch::Tensor>& left,
                                                                const std::vector<torch::Tensor>& right,
-                                                               int64_t disparity_bins) {
+                                                               int64_t disparity_bins, StageTimer* timer) {
   TORCH_CHECK(left.size() == 4 && right.size() == 4, "LocalGlobalCostVolume: expected 4 feature levels per side");
   const auto width = left[0].size(3);
   TORCH_CHECK(disparity_bins > 0 && disparity_bins % 8 == 0 && disparity_bins <= width, "LocalGlobalCostVolume: ",
@@ -23,8 +23,11 @@ LocalGlobalCostVolumeOutput LocalGlobalCostVolumeImpl::forward(const std::vector
   LocalGlobalCostVolumeOutput out;
   out.geometry_volume = local_volume->forward(group_wise_correlation(correlation.group_all_pairs, disparity_bins), left);
   out.combined = build_combined_volume(out.geometry_volume, correlation.all_pairs, levels);
+  mark_stage(timer, "local_cost_volume");
   out.initial_disparity = initial_disparity->forward(out.geometry_volume);
+  mark_stage(timer, "initial_disparity");
   out.global_cost_volume = global_volume->forward(correlation.group_all_pairs, left[0], chunk_pixels);
+  mark_stage(timer, "global_cost_volume");
   return out;
 }
 

@@ -73,8 +73,7 @@ MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::T
   const auto bins = disparity_bins(settings.max_disparity, l.size(3));
 
   auto features = feature_network->forward(normalise_vit(l), normalise_vit(r), normalise_cnn(l), timer);
-  auto volume = cost_volume->forward(features.left, features.right, bins);
-  mark_stage(timer, "cost_volumes");
+  auto volume = cost_volume->forward(features.left, features.right, bins, timer);
   auto state = recurrent_unit->prepare(features.context, volume.global_cost_volume);
   mark_stage(timer, "lgru_prepare");
 

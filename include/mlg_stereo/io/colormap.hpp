@@ -12,4 +12,10 @@ double robust_max(const cv::Mat& disparity, double quantile = 0.99);
 // clamped), NaN/inf black. max_value <= 0 uses robust_max(disparity), so one outlier does not darken the image.
 cv::Mat colorize_disparity(const cv::Mat& disparity, double max_value = 0.0);
 
+// Error map for evaluation, CV_8UC3 (BGR), from CV_32FC1 prediction and ground truth (NaN = none): no
+// ground truth black; a hole (no prediction) magenta; otherwise |error| < 0.5 px dark green, < 1 green,
+// < 2 yellow, < 3 orange, >= 3 red, so the Middlebury bad-x thresholds read off the colours. Throws
+// std::invalid_argument when the sizes or types differ.
+cv::Mat colorize_disparity_error(const cv::Mat& prediction, const cv::Mat& ground_truth);
+
 }  // namespace mlg_stereo

@@ -47,4 +47,8 @@ class StereoMatcher {
 // that a node fails at start rather than on its first frame.
 std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec);
 
+// models/mlg_stereo_default.safetensors in the first share folder that has one (the folders searched for
+// configurations, in the same order); empty when none does. `searched` receives the candidates tried.
+std::string find_default_model(std::string* searched = nullptr);
+
 }  // namespace mlg_stereo

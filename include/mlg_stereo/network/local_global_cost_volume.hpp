@@ -11,6 +11,7 @@
 #include "mlg_stereo/network/initial_disparity.hpp"
 #include "mlg_stereo/network/local_cost_volume.hpp"
 #include "mlg_stereo/network/model_config.hpp"
+#include "mlg_stereo/network/stage_timer.hpp"
 
 namespace mlg_stereo {
 
@@ -25,9 +26,10 @@ class LocalGlobalCostVolumeImpl : public torch::nn::Module {
  public:
   explicit LocalGlobalCostVolumeImpl(const ModelConfig& config);
   // left, right: 4 feature levels (1/4, 1/8, 1/16, 1/32), config.feature_dim channels each;
-  // disparity_bins = D4 (multiple of 8, <= W4).
+  // disparity_bins = D4 (multiple of 8, <= W4). timer (optional) gets the stages local_cost_volume,
+  // initial_disparity and global_cost_volume.
   LocalGlobalCostVolumeOutput forward(const std::vector<torch::Tensor>& left, const std::vector<torch::Tensor>& right,
-                                      int64_t disparity_bins);
+                                      int64_t disparity_bins, StageTimer* timer = nullptr);
   // d0 (B x 1 x H4 x W4) -> full resolution B x 1 x H x W in full-resolution pixels, for L_init.
   // stem2x: B x 32 x H/2 x W/2.
   torch::Tensor upsample_initial(const torch::Tensor& d0, const torch::Tensor& left_feature_quarter,

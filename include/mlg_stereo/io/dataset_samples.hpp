@@ -1,0 +1,35 @@
+// A stereo dataset on disk (stereo_datasets.hpp layouts) as a training SampleSource: pairs with ground truth,
+// visited in a seeded random order that reshuffles every pass. Needs OpenCV to read the files.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mlg_stereo/io/stereo_datasets.hpp"
+#include "mlg_stereo/training/sample_source.hpp"
+
+namespace mlg_stereo {
+
+class DatasetSamples : public SampleSource {
+ public:
+  // Entries without ground truth are dropped; throws std::runtime_error naming root when none is left.
+  DatasetSamples(StereoDatasetKind kind, const std::string& root, uint64_t seed);
+  // "KIND:ROOT", KIND one of sceneflow, middeval3, middlebury2001, kitti2012, kitti2015, eth3d.
+  static DatasetSamples from_spec(const std::string& spec, uint64_t seed);
+
+  StereoSample sample(uint64_t index) const override;
+  std::string describe() const override;
+  size_t size() const { return entries_.size(); }
+
+ private:
+  std::vector<StereoDatasetEntry> entries_;
+  std::string description_;
+  uint64_t seed_;
+};
+
+// A dataset sample as tensors: RGB 3 x H x W in [0, 255] (grey replicated, 16-bit scaled down), disparity
+// 1 x H x W with NaN unknown, valid 1 x H x W (finite ground truth).
+StereoSample to_stereo_sample(const StereoDatasetSample& sample);
+
+}  // namespace mlg_stereo

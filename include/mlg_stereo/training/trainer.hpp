@@ -1,0 +1,105 @@
+// One training run of MLG-Stereo: batches drawn by step from a SampleSource and augmented, the sequence
+// loss, AdamW with a one-cycle schedule and gradient clipping, frozen BatchNorm and backbone blocks. The data
+// of step s depend on (seed, s) alone and the optimizer state is saved in full, so save + load + continue
+// gives the weights of an uninterrupted run.
+#pragma once
+
+#include <cstdint>
+#include <future>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mlg_stereo/network/mlg_stereo_model.hpp"
+#include "mlg_stereo/training/adamw.hpp"
+#include "mlg_stereo/training/augmentation.hpp"
+#include "mlg_stereo/training/one_cycle_schedule.hpp"
+#include "mlg_stereo/training/sample_source.hpp"
+#include "mlg_stereo/training/sequence_loss.hpp"
+
+namespace mlg_stereo {
+
+struct TrainerOptions {
+  int64_t total_steps = 1000;  // the schedule runs over total_steps + 100 (IGEV's fetch_optimizer)
+  int64_t batch_size = 2;
+  int64_t train_iterations = 22;
+  int64_t max_disparity = 192;  // the network's disparity range while training (RunSettings)
+  SequenceLossOptions loss;
+  AugmentationOptions augmentation;
+  double learning_rate = 2e-4;  // peak of the one-cycle schedule
+  AdamWOptions adamw;
+  double clip_norm = 1.0;
+  bool freeze_batchnorm = true;
+  int64_t trainable_backbone_blocks = -1;  // -1: the configuration's trainable_last_blocks
+  std::string precision = "fp32";          // "bf16": autocast (CUDA only)
+  std::string device = "cpu";
+  uint64_t seed = 0;
+  // Data, stored with the options so that a checkpoint alone says how to resume.
+  int64_t scene_height = 160, scene_width = 320;
+  double scene_min_disparity = 0.5, scene_max_disparity = 64;
+  std::vector<std::string> datasets;  // "KIND:ROOT" entries mixed with the generated scenes (need OpenCV)
+};
+
+std::string trainer_options_to_json(const TrainerOptions& options);
+// Unknown keys are an error (a typo must not silently train something else); absent keys keep defaults.
+TrainerOptions trainer_options_from_json(const std::string& text, const std::string& source);
+
+struct StepStats {
+  int64_t step = 0;  // the step just taken (0-based)
+  double loss = 0, loss_initial = 0, loss_iterative = 0, epe = 0;
+  double learning_rate = 0, grad_norm = 0;
+  int64_t valid_pixels = 0;
+  bool skipped = false;  // no valid pixel or a non-finite loss: no update
+  double seconds = 0;
+};
+
+struct TrainingBatch {
+  torch::Tensor left, right, disparity, valid;  // B x 3 x H x W (0..255), B x 1 x H x W
+};
+
+class Trainer {
+ public:
+  // model: moved to options.device. Throws std::invalid_argument on bad options.
+  Trainer(MlgStereo model, TrainerOptions options, std::shared_ptr<const SampleSource> data);
+  ~Trainer();
+
+  StepStats step();
+  int64_t next_step() const { return next_step_; }
+  bool finished() const { return next_step_ >= options_.total_steps; }
+  const TrainerOptions& options() const { return options_; }
+  MlgStereo& model() { return model_; }
+  int64_t trainable_parameter_count() const;
+
+  // The batch of step s (CPU), deterministic.
+  TrainingBatch batch(int64_t step) const;
+
+  // Weights, buffers, optimizer moments, step, options and model configuration in one safetensors file.
+  void save_checkpoint(const std::string& path) const;
+  // Restores a checkpoint of the same configuration; errors start with the path.
+  void load_checkpoint(const std::string& path);
+
+ private:
+  TrainingBatch take_batch(int64_t step);
+
+  MlgStereo model_;
+  TrainerOptions options_;
+  std::shared_ptr<const SampleSource> data_;
+  std::unique_ptr<AdamW> optimizer_;
+  OneCycleSchedule schedule_;
+  torch::Device device_;
+  int64_t next_step_ = 0;
+  int64_t prefetched_step_ = -1;
+  std::future<TrainingBatch> prefetch_;
+};
+
+struct CheckpointInfo {
+  std::string config_json;   // model_config_to_json
+  std::string options_json;  // trainer_options_to_json
+  int64_t step = 0;          // the next step to run
+};
+// Reads the metadata only (to build the model and data before load_checkpoint). Errors start with the path.
+CheckpointInfo read_checkpoint_info(const std::string& path);
+
+constexpr const char* kCheckpointFormat = "mlg_stereo_checkpoint";
+
+}  // namespace mlg_stereo

@@ -1,0 +1,350 @@
+// `mlg_stereo bench`: per-stage timing of MLG-Stereo (median of N runs after warm-up), peak memory, and SGBM
+// on the same frames in the same process, so that a figure means something on a noisy machine.
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "mlg_stereo/cli/args.hpp"
+#include "mlg_stereo/cli/commands.hpp"
+#include "mlg_stereo/common/json.hpp"
+#include "mlg_stereo/model/model_file.hpp"
+#include "mlg_stereo/network/model_config.hpp"
+#include "mlg_stereo/network/stage_timer.hpp"
+#include "mlg_stereo/training/scene_generator.hpp"
+#ifdef MLG_STEREO_HAVE_OPENCV
+#include <opencv2/imgproc.hpp>
+
+#include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
+#endif
+#ifdef MLG_STEREO_HAVE_CUDA
+#include <c10/cuda/CUDACachingAllocator.h>
+#endif
+
+namespace mlg_stereo {
+namespace {
+
+using cli::UsageError;
+using cli::ValueError;
+using Clock = std::chrono::steady_clock;
+
+const cli::ArgParser& parser() {
+  static const cli::ArgParser p({
+      {"config", "NAME", "configuration with random weights (default tiny)"},
+      {"model", "FILE", "a model file instead"},
+      {"size", "WxH", "input size (repeatable; default 640x480)", true},
+      {"iters", "N", "iteration count (repeatable; default 8)", true},
+      {"max-disp", "D", "disparity range, multiple of 32 (default 192)"},
+      {"device", "DEV", "cpu (default) | cuda | cuda:N"},
+      {"precision", "P", "fp32 | fp16 | bf16 (repeatable; default fp32)", true},
+      {"runs", "N", "timed runs per case, after one warm-up (default 3)"},
+      {"threads", "N", "CPU threads (default: all cores)"},
+      {"left", "FILE", "real left image, resized to each size (needs OpenCV)"},
+      {"right", "FILE", "real right image"},
+      {"no-sgbm", "", "skip the SGBM comparison"},
+      {"json", "FILE", "also write the results as JSON"},
+      {"help", "", "show this help"},
+  });
+  return p;
+}
+
+std::string usage() {
+  return "usage: mlg_stereo bench [--config NAME | --model FILE] [--size WxH ...] [--iters N ...] [options]\n\n"
+         "Times each stage (median of --runs after one warm-up), the whole pass, peak memory (resident on the CPU,\n"
+         "allocated on CUDA), and SGBM on the same frames. Without --left/--right it synthesises a textured pair.\n\n"
+         "options:\n" + parser().help();
+}
+
+struct Case {
+  int64_t width = 640, height = 480, iterations = 8;
+  std::string precision = "fp32";
+};
+
+struct CaseResult {
+  Case c;
+  std::map<std::string, double> stages_ms;  // median per stage
+  double total_ms = 0, sgbm_ms = -1, peak_memory_mb = -1;
+};
+
+struct BenchSettings {
+  std::string config = "tiny", model, device = "cpu", left, right, json;
+  std::vector<Case> cases;
+  int64_t max_disparity = 192, runs = 3;
+  int threads = 0;
+  bool sgbm = true;
+};
+
+std::pair<int64_t, int64_t> parse_size(const std::string& v) {
+  const auto x = v.find('x');
+  try {
+    if (x == std::string::npos) throw std::invalid_argument(v);
+    const auto w = std::stoll(v.substr(0, x)), h = std::stoll(v.substr(x + 1));
+    if (w < 64 || h < 64 || w > 8192 || h > 8192) throw std::invalid_argument(v);
+    return {w, h};
+  } catch (const std::logic_error&) {
+    throw ValueError("--size: expected WxH between 64 and 8192, got '" + v + "'");
+  }
+}
+
+BenchSettings read_settings(const cli::ParsedArgs& a) {
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
+  if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
+  if (a.has("left") != a.has("right")) throw UsageError("give both --left and --right, or neither");
+  BenchSettings s;
+  s.config = a.value("config", "tiny");
+  s.model = a.value("model");
+  s.device = a.value("device", "cpu");
+  s.left = a.value("left");
+  s.right = a.value("right");
+  s.json = a.value("json");
+  s.max_disparity = a.int_value("max-disp", 192, 32, 768);
+  if (s.max_disparity % 32 != 0) throw ValueError("--max-disp must be a multiple of 32, got " + a.value("max-disp"));
+  s.runs = a.int_value("runs", 3, 1, 1000);
+  s.threads = a.int_value("threads", 0, 0, 1024);
+  s.sgbm = !a.flag("no-sgbm");
+  auto sizes = a.values("size");
+  if (sizes.empty()) sizes = {"640x480"};
+  std::vector<int64_t> iters;
+  for (const auto& v : a.values("iters")) {
+    try {
+      const auto n = std::stoll(v);
+      if (n < 1 || n > 64) throw std::out_of_range(v);
+      iters.push_back(n);
+    } catch (const std::logic_error&) {
+      throw ValueError("--iters: expected 1..64, got '" + v + "'");
+    }
+  }
+  if (iters.empty()) iters = {8};
+  auto precisions = a.values("precision");
+  if (precisions.empty()) precisions = {"fp32"};
+  for (const auto& p : precisions) {
+    if (p != "fp32" && p != "fp16" && p != "bf16") throw ValueError("--precision: unknown value '" + p + "'");
+    if (p != "fp32" && s.device == "cpu") throw ValueError("--precision " + p + " needs --device cuda");
+  }
+  for (const auto& size : sizes) {
+    const auto [w, h] = parse_size(size);
+    for (const auto n : iters) {
+      for (const auto& p : precisions) s.cases.push_back({w, h, n, p});
+    }
+  }
+  return s;
+}
+
+// Peak resident memory of this process since the last reset (Linux: VmHWM, reset through clear_refs).
+void reset_peak_rss() { std::ofstream("/proc/self/clear_refs") << "5"; }
+double peak_rss_mb() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return -1;
+}
+
+struct Pair {
+  torch::Tensor left, right;  // 1 x 3 x H x W float RGB 0..255, CPU
+};
+
+Pair make_pair(const BenchSettings& s, int64_t w, int64_t h) {
+#ifdef MLG_STEREO_HAVE_OPENCV
+  if (!s.left.empty()) {
+    auto load = [&](const std::string& path) {
+      cv::Mat img = to_bgr8(read_image(path)), resized, rgb;
+      cv::resize(img, resized, cv::Size(static_cast<int>(w), static_cast<int>(h)), 0, 0, cv::INTER_AREA);
+      cv::cvtColor(resized, rgb, cv::COLOR_BGR2RGB);
+      return torch::from_blob(rgb.data, {h, w, 3}, torch::kUInt8).permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat);
+    };
+    return {load(s.left), load(s.right)};
+  }
+#else
+  if (!s.left.empty()) throw std::runtime_error("--left/--right need OpenCV, which this build lacks");
+#endif
+  SceneGeneratorOptions o;
+  o.height = h;
+  o.width = w;
+  o.max_disparity = std::max(8.0, 0.12 * static_cast<double>(w));
+  const auto sample = SceneGenerator(o, 1).sample(0);
+  return {sample.left.unsqueeze(0), sample.right.unsqueeze(0)};
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+double run_sgbm(const Pair& pair, int64_t max_disparity, int64_t runs) {
+#ifdef MLG_STEREO_HAVE_OPENCV
+  auto to_mat = [](const torch::Tensor& t) {
+    auto hwc = t[0].permute({1, 2, 0}).clamp(0, 255).to(torch::kUInt8).contiguous();
+    cv::Mat rgb(static_cast<int>(hwc.size(0)), static_cast<int>(hwc.size(1)), CV_8UC3, hwc.data_ptr()), bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    return bgr;
+  };
+  const cv::Mat l = to_mat(pair.left), r = to_mat(pair.right);
+  MatcherSpec spec;
+  spec.backend = "sgbm";
+  auto sgbm = create_matcher(spec);
+  MatchOptions options;
+  options.max_disparity = static_cast<int>(max_disparity);
+  sgbm->match(l, r, options);  // warm-up
+  std::vector<double> ms;
+  for (int64_t i = 0; i < runs; ++i) {
+    const auto start = Clock::now();
+    sgbm->match(l, r, options);
+    ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+  }
+  return median(ms);
+#else
+  (void)pair, (void)max_disparity, (void)runs;
+  return -1;
+#endif
+}
+
+torch::ScalarType dtype_of(const std::string& p) {
+  return p == "fp16" ? torch::kFloat16 : p == "bf16" ? torch::kBFloat16 : torch::kFloat32;
+}
+
+void reset_peak(const torch::Device& device) {
+  if (!device.is_cuda()) return reset_peak_rss();
+#ifdef MLG_STEREO_HAVE_CUDA
+  c10::cuda::CUDACachingAllocator::resetPeakStats(device.index() < 0 ? 0 : device.index());
+#endif
+}
+
+double peak_mb(const torch::Device& device) {
+  if (!device.is_cuda()) return peak_rss_mb();
+#ifdef MLG_STEREO_HAVE_CUDA
+  const auto stats = c10::cuda::CUDACachingAllocator::getDeviceStats(device.index() < 0 ? 0 : device.index());
+  return static_cast<double>(stats.allocated_bytes[0].peak) / (1024.0 * 1024.0);
+#else
+  return -1;
+#endif
+}
+
+CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, const torch::Device& device) {
+  const auto pair = make_pair(s, c.width, c.height);
+  const auto dtype = dtype_of(c.precision);
+  model->to(device, dtype);
+  const auto l = pair.left.to(device, dtype), r = pair.right.to(device, dtype);
+  const RunSettings settings{c.iterations, s.max_disparity, false};
+  torch::InferenceMode guard;
+  model->forward(l, r, settings);  // warm-up: allocator pools, position-embedding caches
+  reset_peak(device);
+  std::map<std::string, std::vector<double>> stages;
+  std::vector<double> totals;
+  for (int64_t i = 0; i < s.runs; ++i) {
+    StageTimer timer(device);
+    const auto start = Clock::now();
+    model->forward(l, r, settings, &timer);
+    timer.mark("upsampling");  // syncs the device for the total
+    totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+    for (const auto& [k, v] : timer.stages_ms()) stages[k].push_back(v);
+  }
+  CaseResult out;
+  out.c = c;
+  out.peak_memory_mb = peak_mb(device);
+  for (const auto& [k, v] : stages) out.stages_ms[k] = median(v);
+  out.stages_ms["lgru_per_iteration"] = out.stages_ms["lgru_iterations"] / static_cast<double>(c.iterations);
+  out.total_ms = median(totals);
+  if (s.sgbm) out.sgbm_ms = run_sgbm(pair, s.max_disparity, s.runs);
+  return out;
+}
+
+const char* const kStageOrder[] = {"backbone_windows",   "backbone_full_image", "fusion_and_heads",
+                                   "local_cost_volume",  "initial_disparity",   "global_cost_volume",
+                                   "lgru_prepare",       "lgru_iterations",     "lgru_per_iteration",
+                                   "upsampling"};
+
+void print_result(const CaseResult& r, const std::string& name, const std::string& device) {
+  std::cout << std::fixed << std::setprecision(1) << name << " " << r.c.width << "x" << r.c.height << ", "
+            << r.c.iterations << " iterations, " << device << " " << r.c.precision << ": total " << r.total_ms << " ms";
+  if (r.sgbm_ms > 0) std::cout << ", SGBM " << r.sgbm_ms << " ms, ratio " << std::setprecision(2) << r.total_ms / r.sgbm_ms;
+  std::cout << std::setprecision(0) << ", peak " << r.peak_memory_mb << " MB\n";
+  for (const char* stage : kStageOrder) {
+    const auto it = r.stages_ms.find(stage);
+    if (it == r.stages_ms.end()) continue;
+    std::string label = stage;
+    label.resize(22, ' ');
+    std::cout << "    " << label << std::setw(10) << std::setprecision(1) << it->second << " ms  " << std::setw(5)
+              << std::setprecision(1) << (std::string(stage) == "lgru_per_iteration" ? 0.0 : 100.0 * it->second / r.total_ms)
+              << " %\n";
+  }
+}
+
+JsonValue result_json(const CaseResult& r, const std::string& name, const std::string& device, int64_t max_disp) {
+  JsonValue j = JsonValue::object();
+  j["config"] = name;
+  j["width"] = r.c.width;
+  j["height"] = r.c.height;
+  j["iterations"] = r.c.iterations;
+  j["max_disparity"] = max_disp;
+  j["device"] = device;
+  j["precision"] = r.c.precision;
+  JsonValue stages = JsonValue::object();
+  for (const auto& [k, v] : r.stages_ms) stages[k] = v;
+  j["stages_ms"] = stages;
+  j["total_ms"] = r.total_ms;
+  j["sgbm_ms"] = r.sgbm_ms > 0 ? JsonValue(r.sgbm_ms) : JsonValue();
+  j["ratio_vs_sgbm"] = r.sgbm_ms > 0 ? JsonValue(r.total_ms / r.sgbm_ms) : JsonValue();
+  j["peak_memory_mb"] = r.peak_memory_mb;
+  j["threads"] = static_cast<int64_t>(at::get_num_threads());
+  return j;
+}
+
+int run(const BenchSettings& s) {
+  at::set_num_threads(s.threads > 0 ? s.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  const torch::Device device(s.device);
+  if (device.is_cuda() && !torch::cuda::is_available()) throw std::runtime_error("--device " + s.device + ": no CUDA");
+  MlgStereo model = s.model.empty() ? create_model(load_builtin_config(s.config), 0) : load_model(s.model).model;
+  model->eval();
+  const std::string name = s.model.empty() ? s.config : model->config().name + " (" + s.model + ")";
+  JsonValue cases = JsonValue::array();
+  for (const auto& c : s.cases) {
+    const auto r = run_case(model, s, c, device);
+    print_result(r, name, s.device);
+    cases.push_back(result_json(r, model->config().name, s.device, s.max_disparity));
+  }
+  if (!s.json.empty()) {
+    JsonValue j = JsonValue::object();
+    j["cases"] = cases;
+    j["hardware_concurrency"] = static_cast<int64_t>(std::thread::hardware_concurrency());
+    save_json_file(s.json, j);
+    std::cout << "wrote " << s.json << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int run_bench_command(int argc, char** argv) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  BenchSettings settings;
+  try {
+    const auto parsed = parser().parse(args);
+    if (parsed.flag("help")) {
+      std::cout << usage();
+      return 0;
+    }
+    settings = read_settings(parsed);
+  } catch (const UsageError& e) {
+    std::cerr << "bench: " << e.what() << "\n\n" << usage();
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "bench: error: " << e.what() << "\n";
+    return 1;
+  }
+  try {
+    return run(settings);
+  } catch (const std::exception& e) {
+    std::cerr << "bench: error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace mlg_stereo

@@ -1,0 +1,313 @@
+// `mlg_stereo eval`: runs one or more backends over a dataset with ground truth and reports the Middlebury and
+// KITTI metrics per pair and on average, as Markdown and JSON tables side by side, with colour error maps.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "mlg_stereo/cli/args.hpp"
+#include "mlg_stereo/cli/commands.hpp"
+#include "mlg_stereo/common/json.hpp"
+#include "mlg_stereo/io/colormap.hpp"
+#include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/io/stereo_datasets.hpp"
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "mlg_stereo/training/metrics.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+namespace fs = std::filesystem;
+using cli::UsageError;
+using cli::ValueError;
+
+const cli::ArgParser& parser() {
+  static const cli::ArgParser p({
+      {"dataset", "KIND", "middlebury2001 | middeval3 | sceneflow | kitti2012 | kitti2015 | eth3d (required)"},
+      {"root", "DIR", "dataset folder (required)"},
+      {"backend", "LIST", "comma-separated backends run side by side (default mlg,sgbm)"},
+      {"model", "FILE", "mlg weights (default: the shipped model); torchscript: the .pt file"},
+      {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
+      {"iters", "N", "refinement iterations, 1..64 (default 32)"},
+      {"max-disp", "D", "disparity range, multiple of 32 up to 768 (default 192)"},
+      {"pairs", "LIST", "comma-separated pair names to evaluate (default: all)"},
+      {"limit", "N", "evaluate the first N pairs only"},
+      {"out", "DIR", "write results.md, results.json and error_maps/BACKEND/PAIR_{error,disparity}.png"},
+      {"device", "DEV", "cpu (default) | cuda | cuda:N"},
+      {"precision", "P", "fp32 (default) | fp16 | bf16"},
+      {"threads", "N", "CPU threads, 0 = all cores (default)"},
+      {"holes-not-errors", "", "bad-x over predicted pixels only (default: holes count as errors)"},
+      {"help", "", "show this help"},
+  });
+  return p;
+}
+
+std::string usage() {
+  return "usage: mlg_stereo eval --dataset KIND --root DIR [--backend mlg,sgbm] [options]\n\n"
+         "Metrics: EPE (px, predicted pixels), bad 0.5/1/2/3 (% > x px), D1 (% > 3 px and > 5%), density.\n"
+         "All pixels with ground truth, and non-occluded ones where the dataset has masks. Error maps:\n"
+         "black no ground truth, magenta hole, dark green < 0.5, green < 1, yellow < 2, orange < 3, red >= 3 px.\n\n"
+         "options:\n" + parser().help();
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  for (std::string item; std::getline(in, item, ',');) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+struct EvalSettings {
+  StereoDatasetKind kind{};
+  std::string root, out;
+  std::vector<std::string> backends, pairs;
+  int64_t limit = -1;
+  MatcherSpec spec;
+  MatchOptions options;
+  bool holes_are_errors = true;
+};
+
+EvalSettings read_settings(const cli::ParsedArgs& a) {
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
+  a.require({"dataset", "root"});
+  EvalSettings s;
+  try {
+    s.kind = parse_stereo_dataset_kind(a.value("dataset"));
+  } catch (const std::invalid_argument& e) {
+    throw ValueError(std::string("--dataset: ") + e.what());
+  }
+  s.root = a.value("root");
+  s.out = a.value("out");
+  s.backends = split(a.value("backend", "mlg,sgbm"));
+  if (s.backends.empty()) throw ValueError("--backend: no backend named");
+  for (const auto& b : s.backends) {
+    if (b != "mlg" && b != "sgbm" && b != "torchscript") {
+      throw ValueError("--backend: unknown backend '" + b + "' (allowed: mlg, sgbm, torchscript)");
+    }
+  }
+  s.pairs = split(a.value("pairs"));
+  s.limit = a.int_value("limit", -1, 1, 1000000);
+  if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
+  s.spec.model = a.value("model");
+  s.spec.config = a.value("config");
+  s.spec.device = a.value("device", "cpu");
+  s.spec.precision = a.value("precision", "fp32");
+  s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
+  s.options.iterations = a.int_value("iters", 32, 1, 64);
+  s.options.max_disparity = a.int_value("max-disp", 192, 32, 768);
+  if (s.options.max_disparity % 32 != 0) throw ValueError("--max-disp must be a multiple of 32, got " + a.value("max-disp"));
+  s.holes_are_errors = !a.flag("holes-not-errors");
+  return s;
+}
+
+std::vector<StereoDatasetEntry> select_pairs(const EvalSettings& s) {
+  std::vector<StereoDatasetEntry> chosen;
+  for (auto& e : list_stereo_dataset(s.kind, s.root)) {
+    if (e.disparity.empty()) continue;
+    if (!s.pairs.empty() && std::find(s.pairs.begin(), s.pairs.end(), e.name) == s.pairs.end()) continue;
+    chosen.push_back(std::move(e));
+  }
+  for (const auto& want : s.pairs) {
+    if (std::none_of(chosen.begin(), chosen.end(), [&](const auto& e) { return e.name == want; })) {
+      throw ValueError("--pairs: no pair '" + want + "' with ground truth in " + s.root);
+    }
+  }
+  if (s.limit > 0 && static_cast<int64_t>(chosen.size()) > s.limit) chosen.resize(static_cast<size_t>(s.limit));
+  if (chosen.empty()) throw std::runtime_error(s.root + ": no " + to_string(s.kind) + " pairs with ground truth");
+  return chosen;
+}
+
+torch::Tensor tensor_of(const cv::Mat& m) {
+  cv::Mat f;
+  m.convertTo(f, CV_32F);
+  return torch::from_blob(f.data, {f.rows, f.cols}, torch::kFloat).clone();
+}
+
+struct PairResult {
+  std::string pair;
+  DisparityMetrics all, nonocc;
+  bool has_nonocc = false;
+  double ms = 0;
+};
+
+struct BackendResult {
+  std::string backend, label;
+  std::vector<PairResult> pairs;
+  MetricsAccumulator all, nonocc;
+  explicit BackendResult(bool holes) : all(holes), nonocc(holes) {}
+};
+
+JsonValue metrics_json(const DisparityMetrics& m) {
+  JsonValue j = JsonValue::object();
+  auto num = [](double v) { return std::isfinite(v) ? JsonValue(v) : JsonValue(); };
+  j["epe"] = num(m.epe);
+  j["bad_0_5"] = num(m.bad_0_5);
+  j["bad_1"] = num(m.bad_1);
+  j["bad_2"] = num(m.bad_2);
+  j["bad_3"] = num(m.bad_3);
+  j["d1"] = num(m.d1);
+  j["density"] = num(m.density);
+  j["evaluated_pixels"] = m.evaluated_pixels;
+  return j;
+}
+
+std::string row(const std::string& pair, const std::string& backend, const DisparityMetrics& m, double ms) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(2) << "| " << pair << " | " << backend << " | " << m.epe << " | " << m.bad_0_5
+    << " | " << m.bad_1 << " | " << m.bad_2 << " | " << m.bad_3 << " | " << m.d1 << " | " << 100.0 * m.density
+    << " | ";
+  if (ms >= 0) o << std::setprecision(0) << ms;
+  o << " |\n";
+  return o.str();
+}
+
+std::string table(const std::vector<BackendResult>& results, bool nonocc) {
+  std::string t =
+      "| pair | backend | EPE px | bad 0.5 % | bad 1 % | bad 2 % | bad 3 % | D1 % | density % | time ms |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n";
+  const size_t n = results.front().pairs.size();
+  for (size_t i = 0; i < n; ++i) {
+    for (const auto& r : results) {
+      const auto& p = r.pairs[i];
+      if (!nonocc || p.has_nonocc) t += row(p.pair, r.backend, nonocc ? p.nonocc : p.all, p.ms);
+    }
+  }
+  for (const auto& r : results) {
+    double ms = 0;
+    for (const auto& p : r.pairs) ms += p.ms / static_cast<double>(n);
+    t += row("**mean of " + std::to_string(n) + "**", r.backend, nonocc ? r.nonocc.mean_per_pair() : r.all.mean_per_pair(), ms);
+  }
+  return t;
+}
+
+void write_maps(const EvalSettings& s, const std::string& backend, const std::string& pair, const cv::Mat& disparity,
+                const cv::Mat& gt) {
+  if (s.out.empty()) return;
+  const fs::path dir = fs::path(s.out) / "error_maps" / backend;
+  fs::create_directories(dir);
+  std::string stem = pair;
+  std::replace(stem.begin(), stem.end(), '/', '_');
+  write_image((dir / (stem + "_error.png")).string(), colorize_disparity_error(disparity, gt));
+  write_image((dir / (stem + "_disparity.png")).string(), colorize_disparity(disparity, robust_max(gt)));
+}
+
+void evaluate_backend(const EvalSettings& s, const std::vector<StereoDatasetEntry>& entries, BackendResult& r) {
+  MatcherSpec spec = s.spec;
+  spec.backend = r.backend;
+  if (r.backend != "mlg") spec.config.clear();
+  if (r.backend == "sgbm") spec.model.clear();
+  const auto matcher = create_matcher(spec);
+  r.label = matcher->name();
+  for (const auto& entry : entries) {
+    const auto sample = read_stereo_sample(entry);
+    const auto start = std::chrono::steady_clock::now();
+    const auto result = matcher->match(sample.left, sample.right, s.options);
+    PairResult p;
+    p.pair = entry.name;
+    p.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    const auto pred = tensor_of(result.disparity), gt = tensor_of(sample.disparity);
+    const auto has_truth = torch::isfinite(gt);
+    p.all = r.all.add(pred, gt, has_truth);
+    if (!sample.nonocc.empty()) {
+      p.has_nonocc = true;
+      p.nonocc = r.nonocc.add(pred, gt, has_truth & (tensor_of(sample.nonocc) > 0));
+    }
+    std::cerr << std::fixed << std::setprecision(2) << "  " << r.backend << " " << entry.name << ": bad-2 "
+              << p.all.bad_2 << "%, EPE " << p.all.epe << " px, " << std::setprecision(0) << p.ms << " ms\n";
+    write_maps(s, r.backend, entry.name, result.disparity, sample.disparity);
+    r.pairs.push_back(p);
+  }
+}
+
+JsonValue results_json(const EvalSettings& s, const std::vector<BackendResult>& results) {
+  JsonValue j = JsonValue::object();
+  j["dataset"] = to_string(s.kind);
+  j["root"] = s.root;
+  j["iterations"] = static_cast<int64_t>(s.options.iterations);
+  j["max_disparity"] = static_cast<int64_t>(s.options.max_disparity);
+  j["holes_are_errors"] = s.holes_are_errors;
+  JsonValue backends = JsonValue::object();
+  for (const auto& r : results) {
+    JsonValue b = JsonValue::object();
+    b["matcher"] = r.label;
+    b["mean"] = metrics_json(r.all.mean_per_pair());
+    b["pixel_weighted"] = metrics_json(r.all.pixel_weighted());
+    if (r.nonocc.pairs() > 0) b["mean_nonocc"] = metrics_json(r.nonocc.mean_per_pair());
+    JsonValue pairs = JsonValue::array();
+    for (const auto& p : r.pairs) {
+      JsonValue pj = JsonValue::object();
+      pj["pair"] = p.pair;
+      pj["all"] = metrics_json(p.all);
+      if (p.has_nonocc) pj["nonocc"] = metrics_json(p.nonocc);
+      pj["ms"] = p.ms;
+      pairs.push_back(pj);
+    }
+    b["pairs"] = pairs;
+    backends[r.backend] = b;
+  }
+  j["backends"] = backends;
+  return j;
+}
+
+int run(const EvalSettings& s) {
+  const auto entries = select_pairs(s);
+  std::vector<BackendResult> results;
+  for (const auto& backend : s.backends) {
+    std::cerr << "evaluating " << backend << " on " << entries.size() << " " << to_string(s.kind) << " pairs\n";
+    results.emplace_back(s.holes_are_errors);
+    results.back().backend = backend;
+    evaluate_backend(s, entries, results.back());
+  }
+  std::string md = "# " + to_string(s.kind) + " (" + s.root + "), " + std::to_string(s.options.iterations) +
+                   " iterations, max disparity " + std::to_string(s.options.max_disparity) + "\n\n";
+  for (const auto& r : results) md += "- " + r.backend + ": " + r.label + "\n";
+  md += std::string("\n## All pixels with ground truth") + (s.holes_are_errors ? " (holes count as errors)" : "") +
+        "\n\n" + table(results, false);
+  if (results.front().nonocc.pairs() > 0) md += "\n## Non-occluded pixels\n\n" + table(results, true);
+  std::cout << md;
+  if (!s.out.empty()) {
+    fs::create_directories(s.out);
+    const auto md_path = (fs::path(s.out) / "results.md").string();
+    std::ofstream(md_path) << md;
+    save_json_file((fs::path(s.out) / "results.json").string(), results_json(s, results));
+    std::cerr << "wrote " << md_path << ", results.json and error_maps/ in " << s.out << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int run_eval_command(int argc, char** argv) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  EvalSettings settings;
+  try {
+    const auto parsed = parser().parse(args);
+    if (parsed.flag("help")) {
+      std::cout << usage();
+      return 0;
+    }
+    settings = read_settings(parsed);
+  } catch (const UsageError& e) {
+    std::cerr << "eval: " << e.what() << "\n\n" << usage();
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "eval: error: " << e.what() << "\n";
+    return 1;
+  }
+  try {
+    return run(settings);
+  } catch (const std::exception& e) {
+    std::cerr << "eval: error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace mlg_stereo

@@ -1,0 +1,172 @@
+// `mlg_stereo train`, `eval` and `bench` end to end through the binary: outputs, resume, and error paths.
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "cli_test_support.hpp"
+#include "mlg_stereo/common/json.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+class ToolCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() / ("mlg_stereo_tools_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string file(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+size_t csv_rows(const std::string& path) {
+  std::ifstream in(path);
+  size_t rows = 0;
+  for (std::string line; std::getline(in, line);) rows += line.empty() ? 0 : 1;
+  return rows == 0 ? 0 : rows - 1;  // minus the header
+}
+
+const std::string kSmallRun =
+    " --steps 3 --batch 1 --crop 128x64 --scene 160x80 --scene-max-disp 16 --iters 2 --max-disp 64 --threads 1";
+
+TEST_F(ToolCli, TrainCheckpointsAndResumes) {
+  const auto run = file("run");
+  auto r = run_cli("train --output " + run + kSmallRun + " --checkpoint-every 1 --stop-after 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("stopped at step 2/3"), std::string::npos) << r.output;
+  for (const char* f : {"checkpoint.safetensors", "model.safetensors", "train_log.csv", "summary.json"}) {
+    EXPECT_TRUE(fs::exists(fs::path(run) / f)) << f;
+  }
+  EXPECT_EQ(csv_rows(run + "/train_log.csv"), 2u);
+
+  r = run_cli("train --output " + run + " --resume --threads 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("resuming"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("at step 3/3"), std::string::npos) << r.output;
+  EXPECT_EQ(csv_rows(run + "/train_log.csv"), 3u);
+  const auto summary = mlg_stereo::load_json_file(run + "/summary.json");
+  EXPECT_EQ(summary.at("next_step").as_int(), 3);
+  EXPECT_GT(summary.at("mean_loss_last_steps").as_number(), 0.0);
+
+  // The exported model is a runnable model file.
+  r = run_cli("info --model " + run + "/model.safetensors");
+  EXPECT_EQ(r.code, 0) << r.output;
+}
+
+TEST_F(ToolCli, TrainErrorsNameTheProblem) {
+  const auto run = file("run");
+  ASSERT_EQ(run_cli("train --output " + run + kSmallRun + " --stop-after 1").code, 0);
+  auto r = run_cli("train --output " + run + kSmallRun);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("checkpoint.safetensors exists"), std::string::npos) << r.output;
+  r = run_cli("train --output " + run + " --resume --batch 4");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--batch is fixed by the checkpoint"), std::string::npos) << r.output;
+  r = run_cli("train --output " + file("none") + " --resume");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("no checkpoint to resume from"), std::string::npos) << r.output;
+  r = run_cli("train --output " + file("x") + " --crop 10x10");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("--crop"), std::string::npos) << r.output;
+  r = run_cli("train --output " + file("y") + kSmallRun + " --dataset nosuchkind:/tmp");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("nosuchkind"), std::string::npos) << r.output;
+  r = run_cli("train --steps 3");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--output"), std::string::npos) << r.output;
+}
+
+std::string middlebury2001() {
+  const std::string root = std::string(MLG_SHARED_DIR) + "/data/middlebury2001";
+  return fs::exists(root + "/datasets.xml") ? root : "";
+}
+
+TEST_F(ToolCli, EvalSgbmOnMiddlebury2001CountsHolesAsErrors) {
+  const auto root = middlebury2001();
+  if (root.empty()) GTEST_SKIP() << "../shared/data/middlebury2001 is absent (fresh clone): no real pairs to evaluate";
+  const auto out = file("eval");
+  // Range 32 covers these scenes (largest ground truth 20.1 px) and keeps OpenCV's invalid left band narrow.
+  const auto r = run_cli("eval --dataset middlebury2001 --root " + root + " --backend sgbm --max-disp 32 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| **mean of 6** | sgbm |"), std::string::npos) << r.output;
+  const auto j = mlg_stereo::load_json_file(out + "/results.json");
+  const auto& mean = j.at("backends").at("sgbm").at("mean");
+  // SGBM leaves holes (at least its invalid left band, 32 of ~430 columns) and they count as errors, so
+  // bad-2 is at least the hole percentage; where it predicts, these easy scenes are mostly right.
+  const double holes = 100.0 * (1.0 - mean.at("density").as_number());
+  EXPECT_GT(holes, 100.0 * 32 / 435);
+  EXPECT_GE(mean.at("bad_2").as_number(), holes - 1e-9);
+  EXPECT_LT(mean.at("bad_2").as_number(), holes + 5.0);
+  EXPECT_LT(mean.at("epe").as_number(), 1.0);
+  EXPECT_EQ(j.at("backends").at("sgbm").at("pairs").size(), 6u);
+  EXPECT_TRUE(fs::exists(out + "/results.md"));
+  EXPECT_TRUE(fs::exists(out + "/error_maps/sgbm/tsukuba_error.png"));
+  EXPECT_TRUE(fs::exists(out + "/error_maps/sgbm/venus_disparity.png"));
+}
+
+TEST_F(ToolCli, EvalRunsBackendsSideBySideAndRejectsBadValues) {
+  const auto root = middlebury2001();
+  if (root.empty()) GTEST_SKIP() << "../shared/data/middlebury2001 is absent (fresh clone): no real pairs to evaluate";
+  auto r = run_cli("eval --dataset middlebury2001 --root " + root +
+                   " --backend mlg,sgbm --config tiny --iters 1 --max-disp 64 --pairs tsukuba --threads 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| tsukuba | mlg |"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("| tsukuba | sgbm |"), std::string::npos) << r.output;
+  r = run_cli("eval --dataset middlebury2001 --root " + root + " --backend sgbm --pairs nosuch");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("nosuch"), std::string::npos) << r.output;
+  r = run_cli("eval --dataset middlebury2001 --root " + root + " --backend elas");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("elas"), std::string::npos) << r.output;
+  r = run_cli("eval --dataset nosuch --root " + root);
+  EXPECT_EQ(r.code, 1);
+  r = run_cli("eval --dataset middlebury2001 --root " + file("missing") + " --backend sgbm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("missing"), std::string::npos) << r.output;
+}
+
+TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
+  const auto json = file("bench.json");
+  const auto r = run_cli("bench --config tiny --size 128x96 --iters 1 --iters 2 --runs 1 --threads 2 --json " + json);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = mlg_stereo::load_json_file(json);
+  const auto& cases = j.at("cases");
+  ASSERT_EQ(cases.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    const auto& c = cases.at(i);
+    EXPECT_EQ(c.at("width").as_int(), 128);
+    EXPECT_EQ(c.at("height").as_int(), 96);
+    EXPECT_EQ(c.at("iterations").as_int(), static_cast<int64_t>(i + 1));
+    EXPECT_EQ(c.at("device").as_string(), "cpu");
+    EXPECT_EQ(c.at("precision").as_string(), "fp32");
+    double sum = 0;
+    for (const char* stage : {"backbone_windows", "backbone_full_image", "fusion_and_heads", "local_cost_volume",
+                              "initial_disparity", "global_cost_volume", "lgru_prepare", "lgru_iterations",
+                              "upsampling"}) {
+      ASSERT_TRUE(c.at("stages_ms").contains(stage)) << stage;
+      sum += c.at("stages_ms").at(stage).as_number();
+    }
+    const double total = c.at("total_ms").as_number();
+    EXPECT_NEAR(sum, total, 0.1 * total + 2.0);  // the stages partition the pass
+    EXPECT_NEAR(c.at("ratio_vs_sgbm").as_number(), total / c.at("sgbm_ms").as_number(), 1e-6);
+    EXPECT_GT(c.at("peak_memory_mb").as_number(), 10.0);
+  }
+  const auto bad = run_cli("bench --size 12x12");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.output.find("--size"), std::string::npos) << bad.output;
+  EXPECT_EQ(run_cli("bench --precision bf16").code, 1);
+}
+
+}  // namespace
