@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/cli/args.hpp"
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/common/json.hpp"
@@ -298,7 +299,7 @@ JsonValue result_json(const CaseResult& r, const std::string& name, const std::s
 }
 
 int run(const BenchSettings& s) {
-  at::set_num_threads(s.threads > 0 ? s.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  set_cpu_threads(s.threads);
   const torch::Device device(s.device);
   if (device.is_cuda() && !torch::cuda::is_available()) throw std::runtime_error("--device " + s.device + ": no CUDA");
   MlgStereo model = s.model.empty() ? create_model(load_builtin_config(s.config), 0) : load_model(s.model).model;

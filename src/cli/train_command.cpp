@@ -16,6 +16,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/cli/args.hpp"
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/common/json.hpp"
@@ -43,7 +44,7 @@ const cli::ArgParser& parser() {
       {"config", "NAME", "configuration to train from random weights (default tiny)"},
       {"init-model", "FILE", "start from the weights of a model file instead (fine-tuning)"},
       {"dinov2", "FILE", "DINOv2 checkpoint (official .pth or Hugging Face .safetensors) for the backbone"},
-      {"resume", "", "continue the run in --output from its checkpoint (its options apply)"},
+      {"resume", "", "continue the run in --output from its checkpoint (its options apply; --steps may extend it)"},
       {"steps", "N", "schedule length in steps (default 1000)"},
       {"stop-after", "N", "stop after N steps of this invocation (checkpointed), to train in stages"},
       {"max-minutes", "M", "stop (checkpointed) once this many minutes have passed"},
@@ -286,7 +287,7 @@ RunControl control_from_args(const cli::ParsedArgs& a) {
 const char* const kFixedOnResume[] = {"config", "init-model", "dinov2", "batch", "crop", "scene", "scene-max-disp",
                                       "dataset", "iters", "max-disp", "lr", "weight-decay", "clip", "gamma",
                                       "literal-gamma", "no-freeze-bn", "backbone-blocks", "no-augment", "device",
-                                      "precision", "seed", "steps"};
+                                      "precision", "seed"};
 
 std::unique_ptr<Trainer> make_trainer(const cli::ParsedArgs& a, const RunControl& c, std::string& data) {
   if (a.flag("resume")) {
@@ -296,7 +297,13 @@ std::unique_ptr<Trainer> make_trainer(const cli::ParsedArgs& a, const RunControl
     const auto path = checkpoint_path(c);
     if (!fs::exists(path)) throw std::runtime_error(path + ": no checkpoint to resume from");
     const auto info = read_checkpoint_info(path);
-    const auto options = trainer_options_from_json(info.options_json, path);
+    auto options = trainer_options_from_json(info.options_json, path);
+    if (a.has("steps")) {
+      // A longer (or shorter) schedule from here on: the learning rate curve changes, so say so.
+      options.total_steps = a.int_value("steps", 1000, 1, 100000000);
+      std::cout << "note: schedule length changed to " << options.total_steps
+                << " steps; the run no longer equals an uninterrupted one\n";
+    }
     auto model = MlgStereo(model_config_from_json(info.config_json, path));
     auto source = make_data(options);
     data = source->describe();
@@ -319,7 +326,7 @@ int run(const cli::ParsedArgs& a) {
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
   a.require({"output"});
   const RunControl c = control_from_args(a);
-  at::set_num_threads(c.threads > 0 ? c.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  set_cpu_threads(c.threads);
   std::error_code ec;
   fs::create_directories(c.output, ec);
   if (!fs::is_directory(c.output)) throw std::runtime_error("cannot create output folder " + c.output);

@@ -7,6 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/stage_timer.hpp"
 
@@ -103,9 +104,8 @@ class MlgMatcher : public StereoMatcher {
 std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
   const auto device = parse_device(spec.device);
   const auto dtype = parse_precision(spec.precision, device);
-  const int threads = spec.num_threads > 0 ? spec.num_threads : static_cast<int>(std::thread::hardware_concurrency());
   // libtorch reported one thread on this 2-core machine: set it explicitly.
-  torch::set_num_threads(std::max(1, threads));
+  set_cpu_threads(spec.num_threads);
   if (!spec.model.empty()) {
     auto loaded = load_model(spec.model);
     return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model);

@@ -9,6 +9,7 @@
 #include <torch/script.h>
 #include <torch/torch.h>
 
+#include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 
 namespace mlg_stereo {
@@ -145,7 +146,7 @@ torch::jit::Module load_module(const std::string& path, const torch::Device& dev
 std::unique_ptr<StereoMatcher> create_torchscript_matcher(const MatcherSpec& spec) {
   const torch::Dtype dtype = parse_precision(spec.precision);
   const torch::Device device = parse_device(spec.device);
-  if (spec.num_threads > 0) torch::set_num_threads(spec.num_threads);
+  set_cpu_threads(spec.num_threads);
   torch::jit::Module module = load_module(spec.model, device, dtype);
   return std::make_unique<TorchScriptMatcher>(std::move(module), device, dtype, spec.model);
 }

@@ -94,7 +94,7 @@ DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left
   limits.max_depth_m = settings.max_depth;
   out.depth = disparity_to_depth(raw, calib, limits);
   if (demand.points) out.points = disparity_to_points(raw, calib, limits);
-  if (demand.disparity) {
+  if (demand.disparity || demand.disparity_image) {
     out.disparity = raw - calib.doffs();
     out.disparity.setTo(cv::Scalar(kNaN), nan_mask(out.depth));
   }

@@ -93,6 +93,7 @@ void DiagnosticsReporter::record_frame(const FrameReport& report) {
   published_["depth"] += report.published.depth;
   published_["points2"] += report.published.points;
   published_["confidence"] += report.published.confidence;
+  published_["disparity_image"] += report.published.disparity_image;
   last_ = report;
   have_frame_ = true;
 }

@@ -12,6 +12,8 @@ OutputPublishers::OutputPublishers(const ros::NodeHandle& nh, const std::functio
   depth_ = it_.advertiseCamera("depth/image_rect", 1, image_cb, image_cb, ros_cb, ros_cb);
   points_ = nh_.advertise<sensor_msgs::PointCloud2>("points2", 1, ros_cb, ros_cb);
   confidence_ = it_.advertise("confidence", 1, image_cb, image_cb);
+  // rviz and image_view's image display cannot show stereo_msgs/DisparityImage.
+  disparity_image_ = it_.advertise("disparity_image", 1, image_cb, image_cb);
 }
 
 OutputDemand OutputPublishers::demand() const {
@@ -20,6 +22,7 @@ OutputDemand OutputPublishers::demand() const {
   d.depth = depth_.getNumSubscribers() > 0;
   d.points = points_.getNumSubscribers() > 0;
   d.confidence = confidence_.getNumSubscribers() > 0;
+  d.disparity_image = disparity_image_.getNumSubscribers() > 0;
   return d;
 }
 

@@ -238,6 +238,7 @@ void StereoDepthNode::publish_products(const StereoFrame& frame, const StereoCal
     outputs_->publish_points(make_cloud_msg(header, products.points, to_bgr8(left), decimation));
   }
   if (demand.confidence) outputs_->publish_confidence(make_float_msg(header, products.confidence));
+  if (demand.disparity_image) outputs_->publish_disparity_image(make_float_msg(header, products.disparity));
 
   report->published = demand;
   report->max_disparity_used = products.max_disparity_used;

@@ -27,6 +27,7 @@ class SyntheticGeometry(unittest.TestCase):
         cls.depth_info = u.Collector(NS + '/depth/camera_info', CameraInfo)
         cls.points = u.Collector(NS + '/points2', PointCloud2)
         cls.confidence = u.Collector(NS + '/confidence', Image)
+        cls.disparity_image = u.Collector(NS + '/disparity_image', Image)
         cls.depth_mm = u.Collector('/stereo_mm/depth/image_rect', Image)
         assert cls.inputs.wait_connected(30), 'the nodelet never subscribed to its inputs'
 
@@ -41,7 +42,7 @@ class SyntheticGeometry(unittest.TestCase):
         self.assertIsNotNone(pair, 'no disparity output')
         stamp = pair.left.header.stamp
         outs = {'disparity': disp}
-        for name in ('depth', 'depth_info', 'points', 'confidence'):
+        for name in ('depth', 'depth_info', 'points', 'confidence', 'disparity_image'):
             outs[name] = getattr(self, name).wait(stamp, 10)
             self.assertIsNotNone(outs[name], 'no %s output for stamp %s' % (name, stamp))
         for name, msg in outs.items():
@@ -105,6 +106,12 @@ class SyntheticGeometry(unittest.TestCase):
         conf = u.float_array(outs['confidence'])
         self.assertEqual(outs['confidence'].encoding, '32FC1')
         self.assertTrue(np.all((conf >= 0) & (conf <= 1)))
+
+        # The plain-image copy for viewers: the message's disparity where valid, NaN elsewhere.
+        dimg = u.float_array(outs['disparity_image'])
+        self.assertEqual(outs['disparity_image'].encoding, '32FC1')
+        np.testing.assert_array_equal(dimg[valid], d[valid])
+        self.assertTrue(np.all(np.isnan(dimg[~valid])))
 
     def check_colour(self, rgb, left, valid):
         expected = np.dstack([left] * 3) if left.ndim == 2 else left

@@ -21,7 +21,8 @@ struct OutputDemand {
   bool depth = false;
   bool points = false;
   bool confidence = false;
-  bool any() const { return disparity || depth || points || confidence; }
+  bool disparity_image = false;  // the disparity as a plain 32FC1 image, for viewers without DisparityImage
+  bool any() const { return disparity || depth || points || confidence || disparity_image; }
 };
 
 struct DepthProducts {

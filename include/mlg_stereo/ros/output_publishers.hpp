@@ -30,6 +30,7 @@ class OutputPublishers {
   }
   void publish_points(const sensor_msgs::PointCloud2Ptr& msg) const { points_.publish(msg); }
   void publish_confidence(const sensor_msgs::ImagePtr& msg) const { confidence_.publish(msg); }
+  void publish_disparity_image(const sensor_msgs::ImagePtr& msg) const { disparity_image_.publish(msg); }
 
  private:
   ros::NodeHandle nh_;
@@ -38,6 +39,7 @@ class OutputPublishers {
   image_transport::CameraPublisher depth_;
   ros::Publisher points_;
   image_transport::Publisher confidence_;
+  image_transport::Publisher disparity_image_;
 };
 
 }  // namespace stereo_node

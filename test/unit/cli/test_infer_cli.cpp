@@ -162,11 +162,15 @@ TEST_F(Cli, FileErrorsNameTheFile) {
   EXPECT_FALSE(fs::exists(file("out/disparity.pfm")));
 }
 
-TEST_F(Cli, MlgWithoutModelExplainsDefault) {
-  if (fs::exists(std::string(MLG_SOURCE_DIR) + "/models/mlg_stereo_default.safetensors")) {
-    GTEST_SKIP() << "a default model is shipped; nothing to explain";
+TEST_F(Cli, MlgWithoutModelUsesTheShippedOneOrExplains) {
+  const std::string shipped = std::string(MLG_SOURCE_DIR) + "/models/mlg_stereo_default.safetensors";
+  const CliResult r = run_cli("infer " + pair() + " --iters 1 --max-disp 32 --threads 2 --out " + file("out"));
+  if (fs::exists(shipped)) {
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("mlg_stereo_default.safetensors"), std::string::npos) << r.output;
+    EXPECT_TRUE(fs::exists(file("out/disparity.pfm")));
+    return;
   }
-  const CliResult r = run_cli("infer " + pair() + " --out " + file("out"));
   expect_failure(r, 1, "no default model");
   EXPECT_NE(r.output.find("--config"), std::string::npos) << r.output;
 }
