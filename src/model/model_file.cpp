@@ -70,7 +70,7 @@ std::map<std::string, int64_t> parameter_breakdown(MlgStereo& model) {
   const std::vector<std::pair<std::string, std::string>> groups = {
       {"feature_network.backbone.", "backbone"},     {"feature_network.fusion.", "fusion"},
       {"feature_network.image_heads.", "heads"},     {"feature_network.context_heads.", "heads"},
-      {"feature_network.stem.", "stem+spx"},         {"cost_volume.upsampler.", "stem+spx"},
+      {"feature_network.stem.", "stem+spx"}, {"feature_network.quarter_stem.", "stem+spx"}, {"cost_volume.upsampler.", "stem+spx"},
       {"cost_volume.global_volume.", "GCV"},    {"cost_volume.", "LCV"},
       {"recurrent_unit.", "LGRU"},
   };

@@ -72,7 +72,7 @@ MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::T
   auto l = padding.pad(left), r = padding.pad(right);  // B x 3 x H x W, multiples of 32
   const auto bins = disparity_bins(settings.max_disparity, l.size(3));
 
-  auto features = feature_network->forward(normalise_vit(l), normalise_vit(r), normalise_cnn(l), timer);
+  auto features = feature_network->forward(normalise_vit(l), normalise_vit(r), normalise_cnn(l), normalise_cnn(r), timer);
   auto volume = cost_volume->forward(features.left, features.right, bins, timer);
   auto state = recurrent_unit->prepare(features.context, volume.global_cost_volume);
   mark_stage(timer, "lgru_prepare");

@@ -66,6 +66,7 @@ void for_each_int_field(ModelConfig& c, F&& f) {
   f("feature_dim", c.feature_dim);
   f("hidden_dim", c.hidden_dim);
   f("full_image_max_tokens", c.full_image_max_tokens);
+  f("stem4_channels", c.stem4_channels);
   f("groups", c.groups);
   f("latent_tokens", c.latent_tokens);
   f("latent_dim", c.latent_dim);
@@ -108,6 +109,7 @@ void ModelConfig::validate() const {
           "full_window_stride", "must be <= window_tokens with an even overlap");
   require(half_window_stride > 0 && half_window_stride <= window_tokens && (window_tokens - half_window_stride) % 2 == 0,
           "half_window_stride", "must be <= window_tokens with an even overlap");
+  require(stem4_channels >= 0, "stem4_channels", "must be >= 0 (0 = no quarter stem)");
   require(fusion_dim > 0 && feature_dim > 0 && hidden_dim > 0, "fusion_dim/feature_dim/hidden_dim", "must be positive");
   require(groups > 0 && feature_dim % groups == 0, "groups", "must divide feature_dim");
   require(latent_tokens > 0 && latent_dim > 0 && embed_dim > 0, "latent_tokens/latent_dim/embed_dim", "must be positive");

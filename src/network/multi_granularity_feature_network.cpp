@@ -28,6 +28,7 @@ MultiGranularityFeatureNetworkImpl::MultiGranularityFeatureNetworkImpl(const Mod
   context_heads = register_module("context_heads", nn::ModuleList());
   for (int i = 0; i < 3; ++i) context_heads->push_back(ContextHead(c.fusion_dim, c.hidden_dim));
   stem = register_module("stem", Stem());
+  if (c.stem4_channels > 0) quarter_stem = register_module("quarter_stem", QuarterStem(c.stem4_channels, c.feature_dim));
 }
 
 std::array<torch::Tensor, 4> MultiGranularityFeatureNetworkImpl::encode_full_image(const torch::Tensor& image0) {
@@ -73,7 +74,8 @@ VitFeatures MultiGranularityFeatureNetworkImpl::encode(const torch::Tensor& imag
 }
 
 MgfnOutput MultiGranularityFeatureNetworkImpl::forward(const torch::Tensor& left_vit, const torch::Tensor& right_vit,
-                                                       const torch::Tensor& left_cnn, StageTimer* timer) {
+                                                       const torch::Tensor& left_cnn, const torch::Tensor& right_cnn,
+                                                       StageTimer* timer) {
   const auto b = left_vit.size(0);
   TORCH_CHECK(left_vit.size(2) % 32 == 0 && left_vit.size(3) % 32 == 0,
               "MGFN: input must be padded to multiples of 32, got ", left_vit.sizes());
@@ -87,7 +89,14 @@ MgfnOutput MultiGranularityFeatureNetworkImpl::forward(const torch::Tensor& left
   for (int i = 0; i < 3; ++i) {
     out.context.push_back(context_heads[i]->as<ContextHeadImpl>()->forward(pyramid[i].slice(0, 0, b)));
   }
-  out.stem2x = stem->forward(left_cnn);
+  if (quarter_stem) {
+    auto stems = stem->forward(torch::cat({left_cnn, right_cnn}, 0));  // 2B x 32 x H/2 x W/2
+    out.stem2x = stems.slice(0, 0, b);
+    out.left[0] = quarter_stem->forward(out.left[0], out.stem2x);
+    out.right[0] = quarter_stem->forward(out.right[0], stems.slice(0, b));
+  } else {
+    out.stem2x = stem->forward(left_cnn);
+  }
   mark_stage(timer, "fusion_and_heads");
   return out;
 }

@@ -9,6 +9,7 @@
 #include "mlg_stereo/network/feature_fusion_network.hpp"
 #include "mlg_stereo/network/feature_heads.hpp"
 #include "mlg_stereo/network/model_config.hpp"
+#include "mlg_stereo/network/quarter_stem.hpp"
 #include "mlg_stereo/network/stage_timer.hpp"
 #include "mlg_stereo/network/vision_transformer.hpp"
 
@@ -24,15 +25,16 @@ class MultiGranularityFeatureNetworkImpl : public torch::nn::Module {
  public:
   explicit MultiGranularityFeatureNetworkImpl(const ModelConfig& config);
 
-  // left_vit, right_vit: B x 3 x H x W ImageNet-normalised; left_cnn: B x 3 x H x W in [-1, 1].
-  // H and W are multiples of 32.
+  // left_vit, right_vit: B x 3 x H x W ImageNet-normalised; left_cnn, right_cnn: B x 3 x H x W in [-1, 1]
+  // (right_cnn is read only with a quarter stem). H and W are multiples of 32.
   MgfnOutput forward(const torch::Tensor& left_vit, const torch::Tensor& right_vit, const torch::Tensor& left_cnn,
-                     StageTimer* timer = nullptr);
+                     const torch::Tensor& right_cnn, StageTimer* timer = nullptr);
 
   VisionTransformer backbone{nullptr};
   FeatureFusionNetwork fusion{nullptr};
   torch::nn::ModuleList image_heads{nullptr}, context_heads{nullptr};
   Stem stem{nullptr};
+  QuarterStem quarter_stem{nullptr};  // only when config.stem4_channels > 0
 
  private:
   VitFeatures encode(const torch::Tensor& images, StageTimer* timer);  // images: 2B x 3 x H x W
