@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "mlg_stereo/io/dataset_samples.hpp"
 #include "mlg_stereo/io/disparity_png.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/stereo_datasets.hpp"
@@ -204,6 +205,38 @@ TEST(StereoDatasets, KindNamesRoundTrip) {
                           StereoDatasetKind::Kitti2012, StereoDatasetKind::Kitti2015, StereoDatasetKind::Eth3dTwoView})
     EXPECT_EQ(parse_stereo_dataset_kind(to_string(kind)), kind);
   EXPECT_THROW(parse_stereo_dataset_kind("kitti"), std::invalid_argument);
+}
+
+TEST(DatasetSamples, Middlebury2001AsATrainingSource) {
+  REQUIRE_SHARED("middlebury2001");
+  const auto source = DatasetSamples::from_spec("middlebury2001:" + shared_data("middlebury2001"), 3);
+  ASSERT_EQ(source.size(), 6u);
+  // One pass visits every scene once; tsukuba (384 x 288, the only one of that size) appears exactly once.
+  int tsukuba = 0;
+  for (uint64_t i = 0; i < 6; ++i) {
+    const auto s = source.sample(i);
+    ASSERT_EQ(s.left.dim(), 3);
+    ASSERT_EQ(s.left.size(0), 3);
+    ASSERT_EQ(s.disparity.sizes(), s.valid.sizes());
+    EXPECT_GE(s.left.min().item<float>(), 0.0f);
+    EXPECT_LE(s.left.max().item<float>(), 255.0f);
+    EXPECT_TRUE(torch::isfinite(s.disparity).all().item<bool>());  // unknown -> 0 with valid 0
+    EXPECT_LE(s.disparity.max().item<float>(), 21.0f);                // largest true disparity 20.1 px
+    tsukuba += (s.left.size(2) == 384 && s.left.size(1) == 288) ? 1 : 0;
+  }
+  EXPECT_EQ(tsukuba, 1);
+  // Deterministic per index (and per pass: index 10 is in the second pass's own order).
+  const auto again = DatasetSamples::from_spec("middlebury2001:" + shared_data("middlebury2001"), 3);
+  EXPECT_TRUE(torch::equal(again.sample(4).disparity, source.sample(4).disparity));
+  EXPECT_TRUE(torch::equal(again.sample(10).left, source.sample(10).left));
+}
+
+TEST(DatasetSamples, SpecErrorsNameTheProblem) {
+  EXPECT_NE(message_of([] { DatasetSamples::from_spec("middlebury2001", 0); }).find("KIND:ROOT"), std::string::npos);
+  EXPECT_NE(message_of([] { DatasetSamples::from_spec("nosuch:/tmp", 0); }).find("nosuch"), std::string::npos);
+  ScratchDir dir;
+  EXPECT_NE(message_of([&] { DatasetSamples::from_spec("kitti2015:" + dir.file("absent"), 0); }).find("absent"),
+            std::string::npos);
 }
 
 }  // namespace

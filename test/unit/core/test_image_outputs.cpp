@@ -1,6 +1,7 @@
 // Image reading errors and conversions, KITTI disparity PNG, colour map and PLY.
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -153,6 +154,24 @@ TEST(Ply, SkipsNanPointsAndWritesBinaryLittleEndian) {
   EXPECT_EQ(static_cast<unsigned char>(bytes[body + 12]), 30);  // red first
   EXPECT_EQ(static_cast<unsigned char>(bytes[body + 14]), 10);
   EXPECT_THROW(write_ply(dir.file("x.ply"), points, cv::Mat(3, 3, CV_8UC3)), std::invalid_argument);
+}
+
+TEST(Colormap, ErrorMapBandsFollowTheBadThresholds) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  cv::Mat gt = (cv::Mat_<float>(1, 8) << 10, 10, 10, 10, 10, 10, 10, nan);
+  cv::Mat pred = (cv::Mat_<float>(1, 8) << 10.2f, 10.7f, 11.5f, 12.5f, 6.0f, nan, 10, 3);
+  const cv::Mat e = colorize_disparity_error(pred, gt);
+  ASSERT_EQ(e.type(), CV_8UC3);
+  const auto at = [&](int x) { return e.at<cv::Vec3b>(0, x); };
+  EXPECT_EQ(at(0), cv::Vec3b(0, 100, 0));    // 0.2 px: dark green
+  EXPECT_EQ(at(1), cv::Vec3b(0, 200, 0));    // 0.7: green
+  EXPECT_EQ(at(2), cv::Vec3b(0, 230, 230));  // 1.5: yellow
+  EXPECT_EQ(at(3), cv::Vec3b(0, 140, 255));  // 2.5: orange
+  EXPECT_EQ(at(4), cv::Vec3b(0, 0, 255));    // 4: red
+  EXPECT_EQ(at(5), cv::Vec3b(255, 0, 255));  // hole: magenta
+  EXPECT_EQ(at(6), cv::Vec3b(0, 100, 0));    // exact
+  EXPECT_EQ(at(7), cv::Vec3b(0, 0, 0));      // no ground truth: black
+  EXPECT_THROW(colorize_disparity_error(pred, cv::Mat::zeros(1, 7, CV_32F)), std::invalid_argument);
 }
 
 }  // namespace
