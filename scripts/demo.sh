@@ -18,11 +18,15 @@ bin=$(find build -type f -name mlg_stereo -perm -u+x | head -n 1)
 # Middlebury 2006 full size: f = 3740 px, B = 160 mm. The per-scene disparity offset is not in the package,
 # so depth here is approximate (doffs taken as 0); disparity is exact to the pair.
 calib=(--fx 3740 --baseline 0.16 --cx 641 --cy 555)
-if ls models/mlg_stereo_default.safetensors >/dev/null 2>&1; then
+if [ -f models/mlg_stereo_default.safetensors ]; then
   "$bin" infer --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --out out/aloe_mlg
 else
-  echo "No trained default model is shipped yet (see docs/training.md): running SGBM, and MLG with random weights."
+  echo "No default model is shipped yet (docs/training.md): running SGBM, the default backend until then."
   "$bin" infer --backend sgbm --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --max-disp 256 --out out/aloe_sgbm
-  "$bin" infer --config tiny --iters 4 --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --out out/aloe_mlg_random
+  run=models/checkpoints/tiny_v1/model.safetensors
+  if [ -f "$run" ]; then
+    echo "Also running the in-progress training snapshot $run (not yet better than SGBM; takes minutes on a CPU)."
+    "$bin" infer --model "$run" --iters 8 --max-disp 256 --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --out out/aloe_mlg_snapshot
+  fi
 fi
 echo "Results in out/"

@@ -81,11 +81,14 @@ class MlgMatcher : public StereoMatcher {
     timer.mark("upload");
     auto out = model_->forward(l, r, settings, &timer);
     auto disp = out.disparity.to(torch::kCPU, torch::kFloat32).contiguous();  // 1 x 1 x H x W
+    auto conf = out.confidence.to(torch::kCPU, torch::kFloat32).contiguous();
     timer.mark("download");
 
     MatchResult result;
     result.disparity = cv::Mat(left.rows, left.cols, CV_32FC1);
     std::memcpy(result.disparity.data, disp.data_ptr<float>(), sizeof(float) * disp.numel());
+    result.confidence = cv::Mat(left.rows, left.cols, CV_32FC1);
+    std::memcpy(result.confidence.data, conf.data_ptr<float>(), sizeof(float) * conf.numel());
     result.max_disparity_used = static_cast<int>(out.max_disparity_used);
     result.iterations_used = static_cast<int>(settings.iterations);
     result.stage_ms = timer.stages_ms();

@@ -33,6 +33,23 @@ torch::Tensor InitialDisparityImpl::forward(const torch::Tensor& gev) {
   return soft_argmin(classifier->forward(gev).squeeze(1));  // B x D4 x H4 x W4 -> B x 1 x H4 x W4
 }
 
+std::pair<torch::Tensor, torch::Tensor> InitialDisparityImpl::forward_with_probability(const torch::Tensor& gev) {
+  auto prob = torch::softmax(classifier->forward(gev).squeeze(1), 1);  // B x D4 x H4 x W4
+  auto bins = torch::arange(prob.size(1), prob.options()).view({1, -1, 1, 1});
+  return {(prob * bins).sum(1, /*keepdim=*/true), prob};
+}
+
+torch::Tensor disparity_confidence(const torch::Tensor& probability, const torch::Tensor& disparity) {
+  TORCH_CHECK(probability.dim() == 4 && disparity.dim() == 4 && disparity.size(1) == 1 &&
+                  probability.size(0) == disparity.size(0) && probability.size(2) == disparity.size(2) &&
+                  probability.size(3) == disparity.size(3),
+              "disparity_confidence: probability ", probability.sizes(), " and disparity ", disparity.sizes(),
+              " must be B x D x H x W and B x 1 x H x W");
+  auto bins = torch::arange(probability.size(1), probability.options()).view({1, -1, 1, 1});
+  auto near = ((bins - disparity).abs() <= 1.5).to(probability.scalar_type());
+  return (probability * near).sum(1, /*keepdim=*/true).clamp(0.0, 1.0);
+}
+
 InitialDisparityUpsamplerImpl::InitialDisparityUpsamplerImpl(const ModelConfig& config) {
   const auto c4 = kSpxQuarterChannels, c2 = kStem2xChannels;
   spx_4 = register_module("spx_4", torch::nn::Sequential({

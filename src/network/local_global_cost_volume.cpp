@@ -1,5 +1,7 @@
 #include "mlg_stereo/network/local_global_cost_volume.hpp"
 
+#include <tuple>
+
 #include "mlg_stereo/network/correlation.hpp"
 
 namespace mlg_stereo {
@@ -24,7 +26,7 @@ LocalGlobalCostVolumeOutput LocalGlobalCostVolumeImpl::forward(const std::vector
   out.geometry_volume = local_volume->forward(group_wise_correlation(correlation.group_all_pairs, disparity_bins), left);
   out.combined = build_combined_volume(out.geometry_volume, correlation.all_pairs, levels);
   mark_stage(timer, "local_cost_volume");
-  out.initial_disparity = initial_disparity->forward(out.geometry_volume);
+  std::tie(out.initial_disparity, out.initial_probability) = initial_disparity->forward_with_probability(out.geometry_volume);
   mark_stage(timer, "initial_disparity");
   out.global_cost_volume = global_volume->forward(correlation.group_all_pairs, left[0], chunk_pixels);
   mark_stage(timer, "global_cost_volume");

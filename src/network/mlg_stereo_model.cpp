@@ -93,6 +93,15 @@ MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::T
   out.disparity = settings.training_outputs
                       ? out.iterations.back()
                       : padding.unpad(recurrent_unit->upsample(state, disparity, features.stem2x));
+  if (!settings.training_outputs) {
+    // At 1/4 scale against the initial distribution, then bilinear to the input grid.
+    auto conf = disparity_confidence(volume.initial_probability, disparity);
+    out.confidence = padding.unpad(torch::nn::functional::interpolate(
+        conf, torch::nn::functional::InterpolateFuncOptions()
+                  .size(std::vector<int64_t>{l.size(2), l.size(3)})
+                  .mode(torch::kBilinear)
+                  .align_corners(false)));
+  }
   mark_stage(timer, "upsampling");
   return out;
 }

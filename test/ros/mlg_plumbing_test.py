@@ -57,6 +57,8 @@ class MlgPlumbing(unittest.TestCase):
         self.assertEqual((outs['points'].get(stamp).width, outs['points'].get(stamp).height), (W, H))
         conf = u.float_array(outs['confidence'].get(stamp))
         self.assertTrue(np.all((conf >= 0) & (conf <= 1)))
+        # The network's own confidence (not the 0/1 validity SGBM gets): random weights spread it.
+        self.assertTrue(np.any((conf > 0.01) & (conf < 0.99)), 'mlg confidence looks like a validity mask')
 
         client = dynamic_reconfigure.client.Client(NS + '/stereo_depth', timeout=20)
         client.update_configuration({'iterations': 3})

@@ -15,11 +15,18 @@ constexpr int64_t kStem2xChannels = 32;
 // logits: B x D x H x W -> expected bin index under softmax over D, B x 1 x H x W, in [0, D-1].
 torch::Tensor soft_argmin(const torch::Tensor& logits);
 
+// Confidence of a disparity estimate: the probability mass that the initial cost distribution puts within
+// +-1.5 bins of it. probability: B x D x H x W (softmax over D); disparity: B x 1 x H x W in bin units.
+// Returns B x 1 x H x W in [0, 1]: near 1 where the cost volume had one sharp match that the refinement kept.
+torch::Tensor disparity_confidence(const torch::Tensor& probability, const torch::Tensor& disparity);
+
 class InitialDisparityImpl : public torch::nn::Module {
  public:
   explicit InitialDisparityImpl(const ModelConfig& config);
   // gev: B x G x D4 x H4 x W4 -> d0, B x 1 x H4 x W4 in 1/4-scale pixels.
   torch::Tensor forward(const torch::Tensor& gev);
+  // The same d0 and the distribution it is the mean of, B x D4 x H4 x W4.
+  std::pair<torch::Tensor, torch::Tensor> forward_with_probability(const torch::Tensor& gev);
 
   torch::nn::Conv3d classifier{nullptr};  // G -> 1, 3x3x3, no bias
 };

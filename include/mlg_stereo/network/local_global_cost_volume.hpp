@@ -19,6 +19,7 @@ struct LocalGlobalCostVolumeOutput {
   torch::Tensor geometry_volume;     // GEV: B x G x D4 x H4 x W4
   CombinedGeometryVolume combined;   // config.levels levels of GEV and APC
   torch::Tensor initial_disparity;   // d0: B x 1 x H4 x W4, 1/4-scale pixels in [0, D4 - 1]
+  torch::Tensor initial_probability;  // the distribution d0 is the mean of: B x D4 x H4 x W4
   torch::Tensor global_cost_volume;  // GCV: (B*H4*W4) x L x C
 };
 

@@ -22,6 +22,7 @@ struct RunSettings {
 
 struct MlgStereoOutput {
   torch::Tensor disparity;                 // B x 1 x H0 x W0, input pixels, left view
+  torch::Tensor confidence;                // B x 1 x H0 x W0 in [0, 1] (disparity_confidence), not in training
   torch::Tensor initial;                   // training_outputs: upsampled d0, B x 1 x H0 x W0
   std::vector<torch::Tensor> iterations;   // training_outputs: each iteration upsampled, B x 1 x H0 x W0
   int64_t max_disparity_used = 0;          // 4 * D4 after clamping

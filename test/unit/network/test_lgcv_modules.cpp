@@ -140,4 +140,21 @@ TEST(LgcvModule, CheckpointKeys) {
   EXPECT_FALSE(params.contains("local_volume.hourglass.conv1_up.bn.weight"));  // last deconv: no BN
 }
 
+TEST(InitialDisparity, ConfidenceIsTheMassNearTheEstimate) {
+  // Two pixels over 8 bins: one sharp peak at bin 5, one spread evenly.
+  auto prob = torch::zeros({1, 8, 1, 2});
+  prob[0][5][0][0] = 1.0;
+  prob.select(3, 1).fill_(1.0 / 8);
+  const auto at = [&](double d0, double d1) {
+    return mlg_stereo::disparity_confidence(prob, torch::tensor({d0, d1}).view({1, 1, 1, 2}));
+  };
+  auto c = at(5.2, 5.2);
+  EXPECT_NEAR(c[0][0][0][0].item<double>(), 1.0, 1e-6);
+  EXPECT_NEAR(c[0][0][0][1].item<double>(), 3.0 / 8, 1e-6);  // bins 4, 5, 6 lie within 1.5 of 5.2
+  c = at(1.0, 0.0);
+  EXPECT_NEAR(c[0][0][0][0].item<double>(), 0.0, 1e-6);      // the estimate left the peak
+  EXPECT_NEAR(c[0][0][0][1].item<double>(), 2.0 / 8, 1e-6);  // bins 0 and 1
+  EXPECT_THROW(mlg_stereo::disparity_confidence(prob, torch::zeros({1, 1, 2, 2})), c10::Error);
+}
+
 }  // namespace

@@ -40,6 +40,9 @@ TEST(ModelTiny, OddSizesGiveFiniteDisparityAtInputSize) {
     auto out = model->forward(image(h, w, 1), image(h, w, 2), settings(2, 192));
     ASSERT_EQ(out.disparity.sizes(), (std::vector<int64_t>{1, 1, h, w})) << h << "x" << w;
     EXPECT_TRUE(torch::isfinite(out.disparity).all().item<bool>()) << h << "x" << w;
+    ASSERT_EQ(out.confidence.sizes(), out.disparity.sizes()) << h << "x" << w;
+    EXPECT_GE(out.confidence.min().item<double>(), 0.0);
+    EXPECT_LE(out.confidence.max().item<double>(), 1.0);
   }
 }
 
