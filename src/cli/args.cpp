@@ -1,6 +1,7 @@
 #include "mlg_stereo/cli/args.hpp"
 
 #include <cmath>
+#include <iostream>
 #include <sstream>
 
 namespace mlg_stereo {
@@ -106,6 +107,38 @@ std::string ArgParser::help() const {
     s << head << o.help << '\n';
   }
   return s.str();
+}
+
+std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::string& value, int64_t lo, int64_t hi) {
+  const auto x = value.find('x');
+  try {
+    if (x == std::string::npos) throw std::invalid_argument(value);
+    const auto w = std::stoll(value.substr(0, x)), h = std::stoll(value.substr(x + 1));
+    if (w < lo || h < lo || w > hi || h > hi) throw std::out_of_range(value);
+    return {w, h};
+  } catch (const std::logic_error&) {
+    throw ValueError("--" + option + ": expected WxH with W and H in " + std::to_string(lo) + ".." +
+                     std::to_string(hi) + ", got '" + value + "'");
+  }
+}
+
+int run_command(const std::string& name, const ArgParser& parser, const std::string& usage, int argc, char** argv,
+                const std::function<int(const ParsedArgs&)>& body) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  try {
+    const ParsedArgs parsed = parser.parse(args);
+    if (parsed.flag("help")) {
+      std::cout << usage;
+      return 0;
+    }
+    return body(parsed);
+  } catch (const UsageError& e) {
+    std::cerr << name << ": " << e.what() << "\n\n" << usage;
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << name << ": error: " << e.what() << "\n";
+    return 1;
+  }
 }
 
 }  // namespace cli

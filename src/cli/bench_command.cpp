@@ -82,18 +82,6 @@ struct BenchSettings {
   bool sgbm = true;
 };
 
-std::pair<int64_t, int64_t> parse_size(const std::string& v) {
-  const auto x = v.find('x');
-  try {
-    if (x == std::string::npos) throw std::invalid_argument(v);
-    const auto w = std::stoll(v.substr(0, x)), h = std::stoll(v.substr(x + 1));
-    if (w < 64 || h < 64 || w > 8192 || h > 8192) throw std::invalid_argument(v);
-    return {w, h};
-  } catch (const std::logic_error&) {
-    throw ValueError("--size: expected WxH between 64 and 8192, got '" + v + "'");
-  }
-}
-
 BenchSettings read_settings(const cli::ParsedArgs& a) {
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
   if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
@@ -130,7 +118,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
     if (p != "fp32" && s.device == "cpu") throw ValueError("--precision " + p + " needs --device cuda");
   }
   for (const auto& size : sizes) {
-    const auto [w, h] = parse_size(size);
+    const auto [w, h] = cli::parse_size("size", size, 64, 8192);
     for (const auto n : iters) {
       for (const auto& p : precisions) s.cases.push_back({w, h, n, p});
     }
@@ -324,28 +312,8 @@ int run(const BenchSettings& s) {
 }  // namespace
 
 int run_bench_command(int argc, char** argv) {
-  const std::vector<std::string> args(argv + 1, argv + argc);
-  BenchSettings settings;
-  try {
-    const auto parsed = parser().parse(args);
-    if (parsed.flag("help")) {
-      std::cout << usage();
-      return 0;
-    }
-    settings = read_settings(parsed);
-  } catch (const UsageError& e) {
-    std::cerr << "bench: " << e.what() << "\n\n" << usage();
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "bench: error: " << e.what() << "\n";
-    return 1;
-  }
-  try {
-    return run(settings);
-  } catch (const std::exception& e) {
-    std::cerr << "bench: error: " << e.what() << "\n";
-    return 1;
-  }
+  return cli::run_command("bench", parser(), usage(), argc, argv,
+                          [](const cli::ParsedArgs& a) { return run(read_settings(a)); });
 }
 
 }  // namespace mlg_stereo

@@ -286,28 +286,8 @@ int run(const EvalSettings& s) {
 }  // namespace
 
 int run_eval_command(int argc, char** argv) {
-  const std::vector<std::string> args(argv + 1, argv + argc);
-  EvalSettings settings;
-  try {
-    const auto parsed = parser().parse(args);
-    if (parsed.flag("help")) {
-      std::cout << usage();
-      return 0;
-    }
-    settings = read_settings(parsed);
-  } catch (const UsageError& e) {
-    std::cerr << "eval: " << e.what() << "\n\n" << usage();
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "eval: error: " << e.what() << "\n";
-    return 1;
-  }
-  try {
-    return run(settings);
-  } catch (const std::exception& e) {
-    std::cerr << "eval: error: " << e.what() << "\n";
-    return 1;
-  }
+  return cli::run_command("eval", parser(), usage(), argc, argv,
+                          [](const cli::ParsedArgs& a) { return run(read_settings(a)); });
 }
 
 }  // namespace mlg_stereo

@@ -212,28 +212,8 @@ int run(const InferSettings& s) {
 }  // namespace
 
 int run_infer_command(int argc, char** argv) {
-  const std::vector<std::string> args(argv + 1, argv + argc);
-  InferSettings settings;
-  try {
-    const cli::ParsedArgs parsed = parser().parse(args);
-    if (parsed.flag("help")) {
-      std::cout << usage();
-      return 0;
-    }
-    settings = read_settings(parsed);
-  } catch (const UsageError& e) {
-    std::cerr << "infer: " << e.what() << "\n\n" << usage();
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "infer: error: " << e.what() << "\n";
-    return 1;
-  }
-  try {
-    return run(settings);
-  } catch (const std::exception& e) {
-    std::cerr << "infer: error: " << e.what() << "\n";
-    return 1;
-  }
+  return cli::run_command("infer", parser(), usage(), argc, argv,
+                          [](const cli::ParsedArgs& a) { return run(read_settings(a)); });
 }
 
 }  // namespace mlg_stereo

@@ -90,19 +90,7 @@ struct RunControl {
 };
 
 std::pair<int64_t, int64_t> size_value(const cli::ParsedArgs& a, const std::string& name, int64_t w, int64_t h) {
-  if (!a.has(name)) return {w, h};
-  const std::string v = a.value(name);
-  const auto x = v.find('x');
-  try {
-    if (x == std::string::npos) throw std::invalid_argument(v);
-    size_t used = 0;
-    const auto W = std::stoll(v.substr(0, x), &used);
-    const auto H = std::stoll(v.substr(x + 1));
-    if (W < 64 || H < 64) throw std::invalid_argument(v);
-    return {W, H};
-  } catch (const std::logic_error&) {
-    throw ValueError("--" + name + ": expected WxH with both at least 64, got '" + v + "'");
-  }
+  return a.has(name) ? cli::parse_size(name, a.value(name), 64, 100000) : std::make_pair(w, h);
 }
 
 TrainerOptions options_from_args(const cli::ParsedArgs& a) {
@@ -347,22 +335,7 @@ int run(const cli::ParsedArgs& a) {
 }  // namespace
 
 int run_train_command(int argc, char** argv) {
-  const std::vector<std::string> args(argv + 1, argv + argc);
-  cli::ParsedArgs parsed;
-  try {
-    parsed = parser().parse(args);
-    if (parsed.flag("help")) {
-      std::cout << usage();
-      return 0;
-    }
-    return run(parsed);
-  } catch (const UsageError& e) {
-    std::cerr << "train: " << e.what() << "\n\n" << usage();
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "train: error: " << e.what() << "\n";
-    return 1;
-  }
+  return cli::run_command("train", parser(), usage(), argc, argv, run);
 }
 
 }  // namespace mlg_stereo

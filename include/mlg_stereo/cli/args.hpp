@@ -3,6 +3,8 @@
 // usage errors (exit 2) from bad values (exit 1).
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -62,6 +64,14 @@ class ArgParser {
   const OptionSpec* find(const std::string& name) const;
   std::vector<OptionSpec> options_;
 };
+
+// "WxH" -> (W, H); throws ValueError naming --option unless both lie in [lo, hi].
+std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::string& value, int64_t lo, int64_t hi);
+
+// The entry every subcommand shares: parse args (argv[0] is the command name), answer --help, run body.
+// UsageError: "NAME: message", the usage, exit 2. Any other exception: "NAME: error: message", exit 1.
+int run_command(const std::string& name, const ArgParser& parser, const std::string& usage, int argc, char** argv,
+                const std::function<int(const ParsedArgs&)>& body);
 
 }  // namespace cli
 }  // namespace mlg_stereo
