@@ -31,8 +31,8 @@ torch::nn::Sequential strided_convs(int64_t in_channels, int64_t embed_dim, int6
 
 }  // namespace
 
-GapcPatchEmbeddingImpl::GapcPatchEmbeddingImpl(const ModelConfig& config, int64_t patch_stride_)
-    : patch_stride(patch_stride_), embed_dim(config.embed_dim) {
+GapcPatchEmbeddingImpl::GapcPatchEmbeddingImpl(const ModelConfig& config)
+    : patch_stride(config.patch_stride), embed_dim(config.embed_dim) {
   const auto token_dim = 2 * embed_dim;
   proj = register_module("proj", strided_convs(config.groups, embed_dim, log2_exact(patch_stride)));
   ffn_coord = register_module("ffn_coord",

@@ -71,6 +71,7 @@ void for_each_int_field(ModelConfig& c, F&& f) {
   f("latent_tokens", c.latent_tokens);
   f("latent_dim", c.latent_dim);
   f("embed_dim", c.embed_dim);
+  f("patch_stride", c.patch_stride);
   f("attention_heads", c.attention_heads);
   f("mlp_ratio", c.mlp_ratio);
   f("num_bab", c.num_bab);
@@ -116,6 +117,8 @@ void ModelConfig::validate() const {
   require(attention_heads > 0 && latent_dim % attention_heads == 0 && query_dim % attention_heads == 0,
           "attention_heads", "must divide latent_dim and query_dim");
   require(embed_dim % 4 == 0 && (2 * embed_dim) % 4 == 0, "embed_dim", "must be a multiple of 4");
+  require(patch_stride >= 2 && (patch_stride & (patch_stride - 1)) == 0 && embed_dim % (patch_stride / 2) == 0,
+          "patch_stride", "must be a power of two >= 2 with embed_dim divisible by patch_stride / 2");
   require(query_dim % 2 == 0, "query_dim", "must be even");
   require(context_dim > 0 && (latent_dim + context_dim) % 4 == 0, "context_dim", "latent_dim + context_dim must be a multiple of 4");
   require(lsa_window > 0 && 8 % lsa_window == 0, "lsa_window", "must divide 8 (1/4-scale grids are multiples of 8)");

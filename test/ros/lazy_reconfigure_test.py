@@ -37,6 +37,13 @@ class LazyAndReconfigure(unittest.TestCase):
         v = self.diag.wait_for(lambda v, m: 'inference count' in v, 10)
         return int(v['inference count'])
 
+    def test_0_out_of_range_launch_value_reported(self):
+        v = self.diag.wait_for(lambda v, m: 'reconfigure adjustments' in v, 15)
+        self.assertIsNotNone(v)
+        self.assertIn('stereo_depth/iterations = 500 is outside [1, 64]; using 64', v['reconfigure adjustments'])
+        client = dynamic_reconfigure.client.Client(NS + '/stereo_depth', timeout=20)
+        self.assertEqual(client.get_configuration(timeout=10)['iterations'], 64, 'the clamped value must be in effect')
+
     def test_1_lazy_subscription(self):
         v = self.diag.wait_for(lambda v, m: v.get('inputs subscribed') == 'false', 15)
         self.assertIsNotNone(v, 'inputs must be unsubscribed while nothing listens')

@@ -8,12 +8,9 @@
 
 namespace mlg_stereo {
 
-// s_p: disparities per token, fixed per checkpoint (log2(s_p) convs). ModelConfig has no field for it yet.
-constexpr int64_t kGapcPatchStride = 8;
-
 class GapcPatchEmbeddingImpl : public torch::nn::Module {
  public:
-  explicit GapcPatchEmbeddingImpl(const ModelConfig& config, int64_t patch_stride = kGapcPatchStride);
+  explicit GapcPatchEmbeddingImpl(const ModelConfig& config);  // s_p = config.patch_stride
   // sequences: N x G x Z (Z disparities; zero-padded to a multiple of s_p) -> tokens N x T x 2Ce, T = Z / s_p.
   torch::Tensor forward(const torch::Tensor& sequences);
 

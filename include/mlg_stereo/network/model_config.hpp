@@ -42,6 +42,7 @@ struct ModelConfig {
   int64_t latent_tokens = 8;  // L
   int64_t latent_dim = 128;   // C
   int64_t embed_dim = 64;     // Ce: GAPC token dim is 2 * Ce
+  int64_t patch_stride = 8;   // s_p: disparities per GAPC token (log2(s_p) strided convs)
   int64_t attention_heads = 8;
   int64_t mlp_ratio = 4;
   int64_t num_bab = 3;

@@ -9,7 +9,8 @@
 
 #include <torch/torch.h>
 
-#include "mlg_stereo/network/dinov2_layers.hpp"
+#include "mlg_stereo/network/dinov2_block.hpp"
+#include "mlg_stereo/network/dinov2_patch_embed.hpp"
 #include "mlg_stereo/network/model_config.hpp"
 
 namespace mlg_stereo {

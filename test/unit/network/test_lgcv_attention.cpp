@@ -215,4 +215,13 @@ TEST(LgcvAttention, PatchEmbeddingShapesAndPadding) {
   EXPECT_LT(max_diff(tokens[2][1], m->norm->forward(ffn0)), kPeTolerance);
 }
 
+TEST(LgcvAttention, PatchEmbeddingStrideFromTheConfig) {
+  torch::NoGradGuard guard;
+  auto c = small_config();
+  c.patch_stride = 4;  // two strided convs, one token per 4 disparities
+  auto m = prepared<mlg_stereo::GapcPatchEmbedding>(c, 26);
+  EXPECT_EQ(m->proj->size(), 3u);
+  EXPECT_EQ(m->forward(torch::randn({4, 2, 24}, torch::kFloat64)).sizes(), (std::vector<int64_t>{4, 6, 16}));
+}
+
 }  // namespace

@@ -164,4 +164,6 @@ TEST(ModelConfigs, ConfigJsonRoundTrip) {
   }
   EXPECT_THROW(load_builtin_config("nonexistent"), std::runtime_error);
   EXPECT_THROW(model_config_from_json("{\"groups\": 7}", "bad"), std::runtime_error);  // 7 does not divide 128
+  EXPECT_THROW(model_config_from_json("{\"patch_stride\": 6}", "bad"), std::runtime_error);  // not a power of two
+  EXPECT_EQ(model_config_from_json("{}", "files before patch_stride").patch_stride, 8);
 }

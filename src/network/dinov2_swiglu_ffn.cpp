@@ -1,0 +1,17 @@
+#include "mlg_stereo/network/dinov2_swiglu_ffn.hpp"
+
+namespace nn = torch::nn;
+
+namespace mlg_stereo {
+
+Dinov2SwigluFfnImpl::Dinov2SwigluFfnImpl(int64_t dim, int64_t hidden) {
+  w12 = register_module("w12", nn::Linear(dim, 2 * hidden));
+  w3 = register_module("w3", nn::Linear(hidden, dim));
+}
+
+torch::Tensor Dinov2SwigluFfnImpl::forward(const torch::Tensor& x) {
+  auto halves = w12->forward(x).chunk(2, -1);
+  return w3->forward(torch::silu(halves[0]) * halves[1]);
+}
+
+}  // namespace mlg_stereo
