@@ -127,7 +127,10 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
 }
 
 // Peak resident memory of this process since the last reset (Linux: VmHWM, reset through clear_refs).
-void reset_peak_rss() { std::ofstream("/proc/self/clear_refs") << "5"; }
+void reset_peak_rss() {
+  release_freed_memory();  // what an earlier, larger case left in the heap is not this case's
+  std::ofstream("/proc/self/clear_refs") << "5";
+}
 double peak_rss_mb() {
   std::ifstream status("/proc/self/status");
   for (std::string line; std::getline(status, line);) {
@@ -287,7 +290,7 @@ JsonValue result_json(const CaseResult& r, const std::string& name, const std::s
 }
 
 int run(const BenchSettings& s) {
-  set_cpu_threads(s.threads);
+  configure_cpu_runtime(s.threads);
   const torch::Device device(s.device);
   if (device.is_cuda() && !torch::cuda::is_available()) throw std::runtime_error("--device " + s.device + ": no CUDA");
   MlgStereo model = s.model.empty() ? create_model(load_builtin_config(s.config), 0) : load_model(s.model).model;

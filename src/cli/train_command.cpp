@@ -314,7 +314,7 @@ int run(const cli::ParsedArgs& a) {
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
   a.require({"output"});
   const RunControl c = control_from_args(a);
-  set_cpu_threads(c.threads);
+  configure_cpu_runtime(c.threads);
   std::error_code ec;
   fs::create_directories(c.output, ec);
   if (!fs::is_directory(c.output)) throw std::runtime_error("cannot create output folder " + c.output);

@@ -3,9 +3,14 @@
 #include <dlfcn.h>
 
 #include <algorithm>
+#include <mutex>
 #include <thread>
 
 #include <ATen/Parallel.h>
+
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 namespace mlg_stereo {
 
@@ -16,6 +21,25 @@ int set_cpu_threads(int threads) {
   using SetThreads = void (*)(int);
   if (auto* f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(1);
   return n;
+}
+
+void reuse_freed_memory() {
+#ifdef __GLIBC__
+  mallopt(M_MMAP_MAX, 0);                   // large blocks from the heap, not from per-block mappings
+  mallopt(M_TRIM_THRESHOLD, -1);            // and kept there for the next frame (-1: never trimmed by free)
+#endif
+}
+
+void release_freed_memory() {
+#ifdef __GLIBC__
+  malloc_trim(0);
+#endif
+}
+
+int configure_cpu_runtime(int threads) {
+  static std::once_flag allocator_once;
+  std::call_once(allocator_once, reuse_freed_memory);
+  return set_cpu_threads(threads);
 }
 
 }  // namespace mlg_stereo

@@ -108,7 +108,7 @@ std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
   const auto device = parse_device(spec.device);
   const auto dtype = parse_precision(spec.precision, device);
   // libtorch reported one thread on this 2-core machine: set it explicitly.
-  set_cpu_threads(spec.num_threads);
+  configure_cpu_runtime(spec.num_threads);
   if (!spec.model.empty()) {
     auto loaded = load_model(spec.model);
     return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model);

@@ -146,7 +146,7 @@ torch::jit::Module load_module(const std::string& path, const torch::Device& dev
 std::unique_ptr<StereoMatcher> create_torchscript_matcher(const MatcherSpec& spec) {
   const torch::Dtype dtype = parse_precision(spec.precision);
   const torch::Device device = parse_device(spec.device);
-  set_cpu_threads(spec.num_threads);
+  configure_cpu_runtime(spec.num_threads);
   torch::jit::Module module = load_module(spec.model, device, dtype);
   return std::make_unique<TorchScriptMatcher>(std::move(module), device, dtype, spec.model);
 }

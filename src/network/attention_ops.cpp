@@ -1,16 +1,75 @@
 #include "mlg_stereo/network/attention_ops.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace mlg_stereo {
+namespace {
+
+torch::Tensor unfused_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
+  const double scale = 1.0 / std::sqrt(static_cast<double>(q.size(-1)));
+  auto logits = torch::matmul(q * scale, k.transpose(-2, -1));  // ... x Lq x Lk
+  return torch::matmul(torch::softmax(logits, -1), v);
+}
+
+}  // namespace
+
+torch::Tensor attention_in_blocks(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                                  int64_t max_logits) {
+  const int64_t lq = q.size(-2);
+  const int64_t logits = q.numel() / std::max<int64_t>(1, q.size(-1)) * k.size(-2);
+  if (logits <= max_logits || q.numel() == 0) return unfused_attention(q, k, v);
+  std::vector<torch::Tensor> parts;
+  const int64_t n = q.size(0);
+  if (q.dim() > 2 && n > 1) {  // whole leading items first: k and v are split with q
+    const int64_t step = std::max<int64_t>(1, max_logits / (logits / n));
+    for (int64_t s = 0; s < n; s += step) {
+      const int64_t len = std::min(step, n - s);
+      parts.push_back(attention_in_blocks(q.narrow(0, s, len), k.narrow(0, s, len), v.narrow(0, s, len), max_logits));
+    }
+    return torch::cat(parts, 0);
+  }
+  const int64_t rows = std::max<int64_t>(1, max_logits / (logits / lq));  // one item: split its queries
+  for (int64_t s = 0; s < lq; s += rows) {
+    parts.push_back(unfused_attention(q.narrow(-2, s, std::min(rows, lq - s)), k, v));
+  }
+  return torch::cat(parts, -2);
+}
 
 torch::Tensor scaled_dot_product(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
 #if TORCH_VERSION_MAJOR >= 2
   return at::scaled_dot_product_attention(q, k, v);
 #else
-  const double scale = 1.0 / std::sqrt(static_cast<double>(q.size(-1)));
-  auto logits = torch::matmul(q * scale, k.transpose(-2, -1));  // N x h x Lq x Lk
-  return torch::matmul(torch::softmax(logits, -1), v);
+  return attention_in_blocks(q, k, v);
+#endif
+}
+
+torch::Tensor shared_query_attention_in_blocks(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                                               int64_t heads, int64_t max_elements) {
+  const auto l = q.size(0), n = k.size(0), t = k.size(1), d = q.size(1) / heads, dv = v.size(2) / heads;
+  // (h*d) x (h*L), entry ((h1, i), (h2, j)) = q[j, h1, i] / sqrt(d) if h1 == h2 else 0.
+  auto scaled = (q * (1.0 / std::sqrt(static_cast<double>(d)))).view({l, heads, d}).permute({1, 2, 0});  // h x d x L
+  auto diagonal = torch::eye(heads, q.options()).view({heads, 1, heads, 1});
+  auto block = (scaled.unsqueeze(2) * diagonal).reshape({heads * d, heads * l});
+  auto logits = torch::mm(k.reshape({n * t, heads * d}), block).view({n, t, heads, l});
+  auto weights = torch::softmax(logits, 1).unsqueeze(-1);  // over the T keys: N x T x h x L x 1
+  auto values = v.reshape({n, t, heads, 1, dv});
+  const auto step = std::max<int64_t>(1, max_elements / (t * heads * l * dv));
+  std::vector<torch::Tensor> parts;
+  for (int64_t s = 0; s < n; s += step) {
+    const auto len = std::min(step, n - s);
+    parts.push_back((weights.narrow(0, s, len) * values.narrow(0, s, len)).sum(1));  // len x h x L x dv
+  }
+  return torch::cat(parts, 0).permute({0, 2, 1, 3}).reshape({n, l, heads * dv});
+}
+
+torch::Tensor shared_query_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                                     int64_t heads) {
+#if TORCH_VERSION_MAJOR >= 2
+  return multi_head_attention(q.unsqueeze(0).expand({k.size(0), -1, -1}), k, v, heads);  // fused kernels
+#else
+  return shared_query_attention_in_blocks(q, k, v, heads);
 #endif
 }
 

@@ -6,17 +6,6 @@
 #include "mlg_stereo/network/positional_encoding.hpp"
 
 namespace mlg_stereo {
-namespace {
-
-// (rows*cols) x n encoding of pixel (column * step, row * step), row-major.
-torch::Tensor grid_encoding(int64_t rows, int64_t cols, int64_t step, int64_t n, const torch::TensorOptions& options) {
-  auto index = torch::arange(rows * cols, options.dtype(torch::kLong));
-  auto column = (index.remainder(cols) * step).to(options.dtype());
-  auto row = (index.div(cols, "floor") * step).to(options.dtype());
-  return sine_encoding_2d(column, row, n);
-}
-
-}  // namespace
 
 GlobalSubsampledAttentionImpl::GlobalSubsampledAttentionImpl(const ModelConfig& config)
     : heads(config.attention_heads), ratio(config.gsa_ratio) {
@@ -32,6 +21,16 @@ GlobalSubsampledAttentionImpl::GlobalSubsampledAttentionImpl(const ModelConfig& 
   proj = register_module("proj", torch::nn::Linear(c, c));
   norm2 = register_module("norm2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({c})));
   mlp = register_module("mlp", FeedForward(c, config.mlp_ratio * c));
+}
+
+torch::Tensor GlobalSubsampledAttentionImpl::grid_encoding(int64_t rows, int64_t cols, int64_t step, int64_t n,
+                                                           const torch::TensorOptions& options) {
+  return grids_.get({rows, cols, step, n}, options, [&] {  // row-major
+    auto index = torch::arange(rows * cols, options.dtype(torch::kLong));
+    auto column = (index.remainder(cols) * step).to(options.dtype());
+    auto row = (index.div(cols, "floor") * step).to(options.dtype());
+    return sine_encoding_2d(column, row, n);
+  });
 }
 
 // x: N x H x W x D -> N x (H/sr * W/sr) x C after the strided conv and the shared LayerNorm.

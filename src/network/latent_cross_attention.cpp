@@ -17,10 +17,9 @@ LatentCrossAttentionImpl::LatentCrossAttentionImpl(const ModelConfig& config) : 
 }
 
 torch::Tensor LatentCrossAttentionImpl::forward(const torch::Tensor& tokens) {
-  const auto n = tokens.size(0);
-  // The queries are the same for every pixel: project once, broadcast over N.
-  auto query = q->forward(norm1->forward(latents)).unsqueeze(0).expand({n, -1, -1});  // N x L x C
-  auto attended = multi_head_attention(query, k->forward(tokens), v->forward(tokens), heads);
+  // The queries are the same for every pixel: projected once.
+  auto query = q->forward(norm1->forward(latents));  // L x C
+  auto attended = shared_query_attention(query, k->forward(tokens), v->forward(tokens), heads);  // N x L x C
   auto s = latents.unsqueeze(0) + proj->forward(attended);
   return s + ffn->forward(norm2->forward(s));
 }

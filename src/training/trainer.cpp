@@ -175,7 +175,8 @@ void Trainer::save_checkpoint(const std::string& path) const {
 void Trainer::load_checkpoint(const std::string& path) {
   const auto file = load_safetensors(path);
   const auto info = read_checkpoint_info(path);
-  if (info.config_json != model_config_to_json(model_->config())) {
+  // Compared after parsing, so a file written before a field existed (it takes its default) still resumes.
+  if (model_config_to_json(model_config_from_json(info.config_json, path)) != model_config_to_json(model_->config())) {
     throw std::runtime_error(path + ": the checkpoint's model configuration differs from the model being trained");
   }
   load_state_dict_strict(*model_, select_prefix(file.tensors, "model."), path);

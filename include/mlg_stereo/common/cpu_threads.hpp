@@ -1,4 +1,4 @@
-// One place that sets how many CPU threads the network uses.
+// One place that sets up the CPU runtime for the network: thread counts and the allocator.
 #pragma once
 
 namespace mlg_stereo {
@@ -9,5 +9,17 @@ namespace mlg_stereo {
 // (a data-loader thread, another process). Measured on 2 cores: a tiny training step 3.53 s -> 2.15 s, and a
 // 16 x 257 x 257 attention bmm under load from 60-120 ms to 1.6 ms. Returns the thread count set.
 int set_cpu_threads(int threads);
+
+// libtorch's CPU allocator is plain malloc. glibc serves every block over its mmap threshold with a fresh
+// mmap and returns it on free, so each frame page-faults its large tensors (the GAPC, the cost volumes) in
+// again. Keeping them in the heap and not trimming it lets the next frame reuse the pages: tiny at 640x480,
+// 8 iterations, 4.39-5.35 s -> 3.20-3.51 s; a training step 2.34 -> 2.20 s. The process keeps its peak
+// resident size between frames, which a frame-by-frame node reaches on every frame anyway. No-op off glibc.
+void reuse_freed_memory();
+// Hands the freed heap back to the system now (between benchmark cases of different sizes).
+void release_freed_memory();
+
+// Both of the above, once per process for the allocator; what every command and matcher calls.
+int configure_cpu_runtime(int threads);
 
 }  // namespace mlg_stereo

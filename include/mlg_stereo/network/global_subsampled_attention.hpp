@@ -5,6 +5,7 @@
 
 #include <torch/torch.h>
 
+#include "mlg_stereo/network/constant_cache.hpp"
 #include "mlg_stereo/network/feed_forward.hpp"
 #include "mlg_stereo/network/model_config.hpp"
 
@@ -34,6 +35,9 @@ class GlobalSubsampledAttentionImpl : public torch::nn::Module {
  private:
   torch::Tensor subsample(torch::nn::Conv2d conv, const torch::Tensor& x);
   torch::Tensor attention_in_chunks(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
+  // (rows*cols) x n sine encoding of the pixel (column * step, row * step), made once per size.
+  torch::Tensor grid_encoding(int64_t rows, int64_t cols, int64_t step, int64_t n, const torch::TensorOptions& options);
+  ConstantCache grids_;
 };
 TORCH_MODULE(GlobalSubsampledAttention);
 

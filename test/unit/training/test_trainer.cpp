@@ -13,6 +13,7 @@
 #include "mlg_stereo/network/model_config.hpp"
 #include "mlg_stereo/training/trainable_parameters.hpp"
 #include "mlg_stereo/training/trainer.hpp"
+#include "mlg_stereo/weights/safetensors.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -154,6 +155,26 @@ TEST(Trainer, CheckpointOfAnotherConfigurationIsRejected) {
   EXPECT_THROW(other.load_checkpoint(path), std::runtime_error);
   save_model((dir / "model.safetensors").string(), model);
   EXPECT_THROW(read_checkpoint_info((dir / "model.safetensors").string()), std::runtime_error);
+  fs::remove_all(dir);
+}
+
+TEST(Trainer, CheckpointWrittenBeforeAConfigFieldExistedResumes) {
+  const auto dir = fs::temp_directory_path() / ("mlg_trainer_old_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto source = std::make_shared<OnePair>(SceneGenerator(small_scene(), 5).sample(0));
+  Trainer t(tiny(1), plain_options(2), source);
+  const auto path = (dir / "ck.safetensors").string();
+  t.save_checkpoint(path);
+  // Rewrite the file as an older version did: its configuration without "patch_stride" (default 8).
+  auto file = load_safetensors(path);
+  auto& config = file.metadata.at("config");
+  const auto at = config.find("\"patch_stride\"");
+  ASSERT_NE(at, std::string::npos);
+  config.erase(at, config.find('\n', at) + 1 - at);
+  ASSERT_EQ(config.find("patch_stride"), std::string::npos);
+  save_safetensors(path, file.tensors, file.metadata);
+  Trainer resumed(tiny(2), plain_options(2), source);
+  EXPECT_NO_THROW(resumed.load_checkpoint(path));
   fs::remove_all(dir);
 }
 

@@ -1,0 +1,93 @@
+// The blocked attention of libtorch 1.13 builds against a loop over the formula, whichever way it splits the
+// work, with gradients; the size-keyed constant cache.
+#include <gtest/gtest.h>
+
+#include "lgcv_test_reference.hpp"
+#include "mlg_stereo/network/attention_ops.hpp"
+#include "mlg_stereo/network/constant_cache.hpp"
+
+namespace {
+
+using mlg_stereo::attention_in_blocks;
+
+// q, k, v: N x heads x L x d, one naive_attention per (item, head).
+torch::Tensor loop_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
+  auto out = torch::empty({q.size(0), q.size(1), q.size(2), v.size(3)}, torch::kFloat64);
+  for (int64_t n = 0; n < q.size(0); ++n) {
+    for (int64_t h = 0; h < q.size(1); ++h) {
+      out[n][h] = lgcv_test::naive_attention(q[n][h].contiguous(), k[n][h].contiguous(), v[n][h].contiguous(), 1);
+    }
+  }
+  return out;
+}
+
+TEST(AttentionOps, BlocksOfAnySizeMatchTheFormula) {
+  torch::manual_seed(3);
+  auto q = torch::randn({3, 2, 7, 4}, torch::kFloat64), k = torch::randn({3, 2, 5, 4}, torch::kFloat64);
+  auto v = torch::randn({3, 2, 5, 6}, torch::kFloat64);
+  const auto truth = loop_attention(q, k, v);
+  // 210 logits in all: one block; whole items (70 each); several items' worth; single query rows; less than a row.
+  for (int64_t limit : {int64_t{1} << 20, int64_t{70}, int64_t{150}, int64_t{10}, int64_t{3}}) {
+    auto out = attention_in_blocks(q, k, v, limit);
+    ASSERT_EQ(out.sizes(), truth.sizes()) << limit;
+    EXPECT_TRUE(torch::allclose(out, truth, 1e-12, 1e-12)) << "max_logits " << limit;
+  }
+}
+
+TEST(AttentionOps, BlockedGradientsEqualUnblocked) {
+  torch::manual_seed(4);
+  auto make = [](std::vector<int64_t> s) { return torch::randn(s, torch::kFloat64).requires_grad_(); };
+  auto q = make({2, 3, 9, 4}), k = make({2, 3, 6, 4}), v = make({2, 3, 6, 4});
+  auto weights = torch::randn({2, 3, 9, 4}, torch::kFloat64);
+  auto grads = [&](int64_t limit) {
+    auto g = torch::autograd::grad({(attention_in_blocks(q, k, v, limit) * weights).sum()}, {q, k, v});
+    return torch::cat({g[0].flatten(), g[1].flatten(), g[2].flatten()});
+  };
+  EXPECT_TRUE(torch::allclose(grads(5), grads(int64_t{1} << 20), 1e-12, 1e-12));
+}
+
+TEST(AttentionOps, SharedQueriesMatchExpandedQueriesWithGradients) {
+  torch::manual_seed(5);
+  const int64_t l = 3, n = 7, t = 5, heads = 2;
+  auto q = torch::randn({l, heads * 4}, torch::kFloat64).requires_grad_();
+  auto k = torch::randn({n, t, heads * 4}, torch::kFloat64).requires_grad_();
+  auto v = torch::randn({n, t, heads * 3}, torch::kFloat64).requires_grad_();
+  auto weights = torch::randn({n, l, heads * 3}, torch::kFloat64);
+  auto truth = torch::empty({n, l, heads * 3}, torch::kFloat64);
+  for (int64_t i = 0; i < n; ++i) truth[i] = lgcv_test::naive_attention(q.detach(), k[i].detach(), v[i].detach(), heads);
+  auto grads = [&](const torch::Tensor& out) {
+    auto g = torch::autograd::grad({(out * weights).sum()}, {q, k, v});
+    return torch::cat({g[0].flatten(), g[1].flatten(), g[2].flatten()});
+  };
+  const auto expanded = mlg_stereo::multi_head_attention(q.unsqueeze(0).expand({n, -1, -1}), k, v, heads);
+  EXPECT_TRUE(torch::allclose(expanded.detach(), truth, 1e-12, 1e-12));
+  const auto expanded_grads = grads(expanded);
+  for (int64_t block : {int64_t{1} << 20, int64_t{180}, int64_t{1}}) {  // all items at once, 2 items, 1 item
+    auto out = mlg_stereo::shared_query_attention_in_blocks(q, k, v, heads, block);
+    EXPECT_TRUE(torch::allclose(out.detach(), truth, 1e-12, 1e-12)) << block;
+    EXPECT_TRUE(torch::allclose(grads(out), expanded_grads, 1e-12, 1e-12)) << block;
+  }
+}
+
+TEST(AttentionOps, ConstantCacheMakesEachSizeOnce) {
+  mlg_stereo::ConstantCache cache;
+  int made = 0;
+  auto make = [&] { ++made; return torch::arange(4.0); };
+  auto a = cache.get({2, 2}, torch::kFloat32, make);
+  auto b = cache.get({2, 2}, torch::kFloat32, make);
+  EXPECT_EQ(made, 1);
+  EXPECT_EQ(a.data_ptr(), b.data_ptr());
+  cache.get({2, 3}, torch::kFloat32, make);
+  cache.get({2, 2}, torch::kFloat64, make);
+  EXPECT_EQ(made, 3);
+  {
+    c10::InferenceMode inference;  // made under inference mode, still usable by a training pass afterwards
+    cache.get({9}, torch::kFloat32, make);
+  }
+  auto w = torch::ones({4}).requires_grad_();
+  auto loss = (w * cache.get({9}, torch::kFloat32, make)).sum();
+  loss.backward();
+  EXPECT_TRUE(torch::equal(w.grad(), torch::arange(4.0)));
+}
+
+}  // namespace
