@@ -21,4 +21,9 @@ class DisparityHeadImpl : public torch::nn::Module {
 };
 TORCH_MODULE(DisparityHead);
 
+// conv2d(x, weight, bias, padding 1) for one output channel (weight 1 x C x 3 x 3) as a 1x1 convolution to the
+// nine taps and a shifted sum: oneDNN runs a one-channel 3x3 convolution at a fraction of its speed
+// (256 -> 1 at 160 x 120: 9.1 ms against 3.7 ms this way, once per LGRU iteration).
+torch::Tensor one_channel_conv3x3(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias);
+
 }  // namespace mlg_stereo
