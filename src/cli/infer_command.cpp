@@ -17,6 +17,7 @@
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/pfm.hpp"
 #include "mlg_stereo/io/ply.hpp"
+#include "mlg_stereo/matchers/scaled_matching.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/network/model_config.hpp"
 
@@ -32,6 +33,7 @@ struct InferSettings {
   std::string left, right, out_dir;
   MatcherSpec spec;
   MatchOptions options;
+  double scale = 1.0;
   std::optional<StereoCalibration> calib;
 };
 
@@ -44,7 +46,8 @@ const cli::ArgParser& parser() {
       {"model", "FILE", "weights: .safetensors (mlg) or TorchScript .pt (torchscript)"},
       {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
       {"iters", "N", "refinement iterations, 1..64 (default 32; iterative backends)"},
-      {"max-disp", "D", "disparity search range, a multiple of 32 up to 768 (default 192)"},
+      {"max-disp", "D", "disparity search range in matched pixels, a multiple of 32 up to 768 (default 192)"},
+      {"scale", "S", "match at S times the input size, 0 < S <= 1; outputs stay at input size (default 1)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       {"precision", "P", "fp32 (default) | fp16 | bf16"},
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
@@ -142,6 +145,8 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   if (s.options.max_disparity % 32 != 0) {
     throw ValueError("--max-disp must be a positive multiple of 32 up to 768, got " + a.value("max-disp"));
   }
+  s.scale = a.double_value("scale", 1.0);
+  if (!(s.scale > 0.0 && s.scale <= 1.0)) throw ValueError("--scale must be in (0, 1], got " + a.value("scale"));
   s.calib = calibration(a);
   resolve_model(a, s.spec);
   return s;
@@ -196,9 +201,12 @@ int run(const InferSettings& s) {
   std::cout << "loading model (" << s.spec.backend << (s.spec.model.empty() ? "" : ", " + s.spec.model) << ")...\n"
             << std::flush;
   const std::unique_ptr<StereoMatcher> matcher = create_matcher(s.spec);
-  std::cout << "matching " << size_string(left) << "...\n" << std::flush;
+  const cv::Size matched = matching_size(left.size(), s.scale);
+  std::cout << "matching " << size_string(left)
+            << (s.scale < 1.0 ? " at " + std::to_string(matched.width) + "x" + std::to_string(matched.height) : "")
+            << "...\n" << std::flush;
   const auto match_start = Clock::now();
-  const MatchResult result = matcher->match(left, right, s.options);
+  const MatchResult result = match_at_scale(*matcher, left, right, s.options, s.scale).result;
   const double match_ms = ms_since(match_start);
   write_outputs(s, left, result.disparity);
   std::cout << std::fixed << std::setprecision(1) << "done: backend " << matcher->name() << ", " << size_string(left)

@@ -44,8 +44,5 @@ DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left
                                      const StereoCalibration& calib, const FrameSettings& settings,
                                      const OutputDemand& demand);
 
-// The size images are matched at for a given input_scale (at least 1 x 1).
-cv::Size network_size(const cv::Size& input, double input_scale);
-
 }  // namespace stereo_node
 }  // namespace mlg_stereo

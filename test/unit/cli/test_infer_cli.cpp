@@ -142,6 +142,18 @@ TEST_F(Cli, BadValuesExitOne) {
   expect_failure(run_cli(sgbm() + " --precision int8"), 1, "--precision");
   expect_failure(run_cli(sgbm() + " --fx -5 --baseline 0.1 --cx 64 --cy 48"), 1, "--fx");
   expect_failure(run_cli(sgbm() + " --fx 500 --baseline 0 --cx 64 --cy 48"), 1, "--baseline");
+  expect_failure(run_cli(sgbm() + " --scale 0"), 1, "--scale");
+  expect_failure(run_cli(sgbm() + " --scale 1.5"), 1, "--scale");
+}
+
+TEST_F(Cli, InferAtHalfScaleWritesInputSizeInInputPixels) {
+  // The 9 px shift is 4.5 px at half size; the written disparity is back in input pixels.
+  const CliResult r = run_cli(sgbm() + " --scale 0.5");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("matching 128x96 at 64x48"), std::string::npos) << r.output;
+  const cv::Mat png = cv::imread(file("out/disparity.png"), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(png.size(), cv::Size(128, 96));
+  EXPECT_NEAR(png.at<std::uint16_t>(48, 90), 9 * 256, 256);
 }
 
 TEST_F(Cli, FileErrorsNameTheFile) {

@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/matchers/scaled_matching.hpp"
 #include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "test_helpers.hpp"
@@ -41,6 +42,30 @@ TEST(Sgbm, RecoversConstantShift) {
   EXPECT_GT(good, 0.95 * valid) << "pixels within 0.5 px of 9";
   // Columns left of the search range have no match: NaN, never a number below min_disparity.
   EXPECT_TRUE(std::isnan(r.disparity.at<float>(120, 0)));
+}
+
+TEST(ScaledMatching, HalfScaleGivesInputSizeAndInputPixels) {
+  cv::Mat left, right;
+  test::make_shifted_pair(320, 240, 18, CV_8UC1, left, right);  // 18 px here, 9 px at half size
+  MatchOptions options;
+  options.max_disparity = 32;  // matched pixels: 64 input pixels
+  const ScaledMatch m = match_at_scale(*create_matcher(sgbm_spec()), left, right, options, 0.5);
+  ASSERT_EQ(m.result.disparity.size(), left.size());
+  EXPECT_DOUBLE_EQ(m.scale_back, 2.0);
+  EXPECT_DOUBLE_EQ(m.max_disparity_used, 64.0);
+  int valid = 0, good = 0;
+  for (int y = 0; y < left.rows; ++y) {
+    for (int x = 0; x < left.cols; ++x) {
+      const float d = m.result.disparity.at<float>(y, x);
+      if (std::isnan(d)) continue;
+      ++valid;
+      good += std::abs(d - 18.f) <= 1.0f;
+    }
+  }
+  EXPECT_GT(valid, 0.6 * left.total());
+  EXPECT_GT(good, 0.9 * valid);
+  EXPECT_EQ(matching_size(cv::Size(5, 3), 0.01), cv::Size(1, 1));  // never empty
+  EXPECT_EQ(matching_size(cv::Size(64, 48), 2.0), cv::Size(64, 48));  // never enlarged
 }
 
 TEST(Sgbm, AcceptsColourAndSixteenBitInputs) {

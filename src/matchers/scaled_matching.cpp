@@ -1,0 +1,73 @@
+#include "mlg_stereo/matchers/scaled_matching.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+namespace mlg_stereo {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+cv::Mat resized(const cv::Mat& image, const cv::Size& size, int interpolation) {
+  if (image.size() == size) return image;
+  cv::Mat out;
+  cv::resize(image, out, size, 0, 0, interpolation);
+  return out;
+}
+
+// Nearest neighbour: keeps NaN holes as they are and never blends foreground with background across a depth
+// edge (linear interpolation would create flying pixels there).
+cv::Mat disparity_at_input(const cv::Mat& disparity, const cv::Size& input, double scale_back) {
+  cv::Mat out = resized(disparity, input, cv::INTER_NEAREST).clone();
+  if (scale_back != 1.0) out *= scale_back;  // NaN stays NaN
+  return out;
+}
+
+cv::Mat confidence_at_input(const cv::Mat& confidence, const cv::Size& input) {
+  cv::Mat out = resized(confidence, input, cv::INTER_NEAREST).clone();
+  cv::patchNaNs(out, 0.0);
+  cv::min(cv::max(out, 0.0), 1.0, out);
+  return out;
+}
+
+}  // namespace
+
+cv::Size matching_size(const cv::Size& input, double scale) {
+  const double s = std::min(std::max(scale, 1e-3), 1.0);
+  return {std::max(1, static_cast<int>(std::lround(input.width * s))),
+          std::max(1, static_cast<int>(std::lround(input.height * s)))};
+}
+
+ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
+                           const MatchOptions& options, double scale) {
+  ScaledMatch out;
+  auto start = Clock::now();
+  const cv::Size size = matching_size(left.size(), scale);
+  const cv::Mat left_small = resized(left, size, cv::INTER_AREA);
+  const cv::Mat right_small = resized(right, size, cv::INTER_AREA);
+  const double resize_ms = ms_since(start);
+
+  start = Clock::now();
+  MatchResult match = matcher.match(left_small, right_small, options);
+  const double match_ms = ms_since(start);
+
+  out.scale_back = static_cast<double>(left.cols) / size.width;
+  out.max_disparity_used = match.max_disparity_used * out.scale_back;
+  out.result.disparity = disparity_at_input(match.disparity, left.size(), out.scale_back);
+  if (!match.confidence.empty()) out.result.confidence = confidence_at_input(match.confidence, left.size());
+  out.result.max_disparity_used = static_cast<int>(std::lround(out.max_disparity_used));
+  out.result.iterations_used = match.iterations_used;
+  out.result.stage_ms["resize"] = resize_ms;
+  out.result.stage_ms["match"] = match_ms;
+  for (const auto& [stage, ms] : match.stage_ms) out.result.stage_ms["match/" + stage] = ms;
+  return out;
+}
+
+}  // namespace mlg_stereo
