@@ -47,7 +47,7 @@ if(CATKIN_ENABLE_TESTING)
   endif()
   # Node-level tests: python test nodes against the nodelet (sgbm, tiny images) under rostest.
   set(MLG_ROSTEST_DEPS mlg_stereo_nodelet stereo_depth_node)
-  foreach(t synthetic_geometry bad_input lazy_reconfigure mlg_plumbing startup_failure bag_replay)
+  foreach(t synthetic_geometry bad_input lazy_reconfigure mlg_plumbing mlg_geometry startup_failure bag_replay)
     add_rostest(test/ros/${t}.test DEPENDENCIES ${MLG_ROSTEST_DEPS})
   endforeach()
 endif()

@@ -2,7 +2,7 @@
      shipped by Debian's opencv-doc (1282 x 1110, full size). Its calibration is APPROXIMATE: Middlebury 2006
      gives f = 3740 px and a baseline of 160 mm for the full-size images and an offset dmin = 270 px between the
      image disparity and the true one, which is a principal-point difference: cx_right = cx_left + 270.
-     Example: roslaunch mlg_stereo demo.launch            (sgbm; backend:=mlg once the model is shipped)
+     Example: roslaunch mlg_stereo demo.launch            (sgbm, fast; backend:=mlg runs the shipped model, about 10 s a frame on 2 CPU cores)
               roslaunch mlg_stereo demo.launch rviz:=true -->
 <launch>
   <arg name="left" default="/usr/share/doc/opencv-doc/examples/data/aloeL.jpg"/>

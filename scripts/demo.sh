@@ -19,14 +19,12 @@ bin=$(find build -type f -name mlg_stereo -perm -u+x | head -n 1)
 # so depth here is approximate (doffs taken as 0); disparity is exact to the pair.
 calib=(--fx 3740 --baseline 0.16 --cx 641 --cy 555)
 if [ -f models/mlg_stereo_default.safetensors ]; then
-  "$bin" infer --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --out out/aloe_mlg
-else
-  echo "No default model is shipped yet (docs/training.md): running SGBM, the default backend until then."
+  # The shipped model (tiny) was trained on disparities up to 48 px; Aloe at full size reaches 270 px, so it
+  # is matched at half size (outputs stay at full size). About 10 s on 2 CPU cores.
+  "$bin" infer --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --scale 0.5 --out out/aloe_mlg
   "$bin" infer --backend sgbm --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --max-disp 256 --out out/aloe_sgbm
-  run=models/checkpoints/tiny_v1/model.safetensors
-  if [ -f "$run" ]; then
-    echo "Also running the in-progress training snapshot $run (not yet better than SGBM; takes minutes on a CPU)."
-    "$bin" infer --model "$run" --iters 8 --max-disp 256 --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --out out/aloe_mlg_snapshot
-  fi
+else
+  echo "No default model found (models/mlg_stereo_default.safetensors): running SGBM."
+  "$bin" infer --backend sgbm --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --max-disp 256 --out out/aloe_sgbm
 fi
 echo "Results in out/"
