@@ -1,7 +1,6 @@
 #include "mlg_stereo/network/vision_transformer.hpp"
 
 #include <algorithm>
-#include <sstream>
 
 namespace nn = torch::nn;
 namespace F = torch::nn::functional;
@@ -44,22 +43,11 @@ torch::Tensor VisionTransformerImpl::interpolate_grid(int64_t rows, int64_t cols
 
 torch::Tensor VisionTransformerImpl::position_embedding(int64_t rows, int64_t cols) {
   if (pos_embed.requires_grad() && is_training()) return interpolate_grid(rows, cols).to(pos_embed.dtype());
-  std::ostringstream where;
-  where << pos_embed.device() << pos_embed.dtype();
-  auto key = std::make_tuple(rows, cols, where.str());
-  std::lock_guard<std::mutex> lock(cache_mutex_);
-  auto it = cache_.find(key);
-  if (it != cache_.end()) return it->second;
-  torch::NoGradGuard no_grad;
-  auto value = interpolate_grid(rows, cols).to(pos_embed.dtype());
-  cache_.emplace(key, value);
-  return value;
+  return positions_.get({rows, cols}, pos_embed.options(),
+                        [&] { return interpolate_grid(rows, cols).to(pos_embed.dtype()); });
 }
 
-void VisionTransformerImpl::clear_cache() {
-  std::lock_guard<std::mutex> lock(cache_mutex_);
-  cache_.clear();
-}
+void VisionTransformerImpl::clear_cache() { positions_.clear(); }
 
 torch::Tensor VisionTransformerImpl::embed(const torch::Tensor& images) {
   const auto n = images.size(0), p = config_.patch_size;

@@ -1,5 +1,6 @@
-// Tensors that depend only on a frame's size (sine grids, index tables): made on the first frame of a size
-// and reused, rather than rebuilt on every forward pass.
+// Tensors that depend on a frame's size and not on its content (sine grids, interpolated position tables):
+// made on the first frame of a size and reused, rather than rebuilt on every forward pass. clear() when what
+// they derive from changes (new weights).
 #pragma once
 
 #include <functional>

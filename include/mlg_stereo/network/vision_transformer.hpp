@@ -2,13 +2,11 @@
 // the official checkpoints (cls_token, pos_embed, mask_token, register_tokens, patch_embed, blocks.N, norm).
 #pragma once
 
-#include <map>
-#include <mutex>
-#include <tuple>
 #include <vector>
 
 #include <torch/torch.h>
 
+#include "mlg_stereo/network/constant_cache.hpp"
 #include "mlg_stereo/network/dinov2_block.hpp"
 #include "mlg_stereo/network/dinov2_patch_embed.hpp"
 #include "mlg_stereo/network/model_config.hpp"
@@ -41,8 +39,7 @@ class VisionTransformerImpl : public torch::nn::Module {
   torch::Tensor embed(const torch::Tensor& images);  // N x (1 + R + hw) x D
 
   VitConfig config_;
-  std::mutex cache_mutex_;
-  std::map<std::tuple<int64_t, int64_t, std::string>, torch::Tensor> cache_;
+  ConstantCache positions_;  // per token grid, device and dtype
 };
 TORCH_MODULE(VisionTransformer);
 
