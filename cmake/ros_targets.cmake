@@ -2,7 +2,7 @@
 # publisher, install rules and the rostests. The ROS code never includes torch headers; it reaches the
 # matchers only through StereoMatcher (mlg_stereo_core).
 file(GLOB MLG_ROS_SOURCES CONFIGURE_DEPENDS src/ros/*.cpp)
-list(FILTER MLG_ROS_SOURCES EXCLUDE REGEX ".*/(stereo_depth_main|stereo_pair_publisher)\\.cpp$")
+list(FILTER MLG_ROS_SOURCES EXCLUDE REGEX ".*/(stereo_depth_main|stereo_pair_publisher|depth_snapshot)\\.cpp$")
 
 add_library(mlg_stereo_nodelet SHARED ${MLG_ROS_SOURCES})
 target_include_directories(mlg_stereo_nodelet PUBLIC
@@ -28,6 +28,8 @@ endfunction()
 mlg_ros_executable(stereo_depth_node src/ros/stereo_depth_main.cpp mlg_stereo_nodelet)
 # The demo publisher needs only ROS and OpenCV (it reads two images and publishes them).
 mlg_ros_executable(stereo_pair_publisher src/ros/stereo_pair_publisher.cpp ${catkin_LIBRARIES} ${OpenCV_LIBS})
+# Stores one published frame as files (the end of the demo); the message conversions live in the nodelet library.
+mlg_ros_executable(depth_snapshot src/ros/depth_snapshot.cpp mlg_stereo_nodelet)
 target_include_directories(stereo_pair_publisher SYSTEM PRIVATE ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 
 install(TARGETS mlg_stereo_nodelet LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
@@ -46,8 +48,15 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(test_ros_units mlg_stereo_nodelet GTest::gtest_main)
   endif()
   # Node-level tests: python test nodes against the nodelet (sgbm, tiny images) under rostest.
-  set(MLG_ROSTEST_DEPS mlg_stereo_nodelet stereo_depth_node)
+  set(MLG_ROSTEST_DEPS mlg_stereo_nodelet stereo_depth_node stereo_pair_publisher depth_snapshot)
   foreach(t synthetic_geometry bad_input lazy_reconfigure mlg_plumbing mlg_geometry startup_failure bag_replay)
     add_rostest(test/ros/${t}.test DEPENDENCIES ${MLG_ROSTEST_DEPS})
   endforeach()
+  # demo.launch on the real Aloe pair that opencv-doc ships (scripts/install_deps.sh installs it).
+  set(MLG_ALOE_LEFT /usr/share/doc/opencv-doc/examples/data/aloeL.jpg)
+  if(EXISTS ${MLG_ALOE_LEFT})
+    add_rostest(test/ros/demo_launch.test DEPENDENCIES ${MLG_ROSTEST_DEPS})
+  else()
+    message(STATUS "rostest demo_launch skipped: ${MLG_ALOE_LEFT} is absent (apt-get install opencv-doc)")
+  endif()
 endif()

@@ -2,8 +2,10 @@
      shipped by Debian's opencv-doc (1282 x 1110, full size). Its calibration is APPROXIMATE: Middlebury 2006
      gives f = 3740 px and a baseline of 160 mm for the full-size images and an offset dmin = 270 px between the
      image disparity and the true one, which is a principal-point difference: cx_right = cx_left + 270.
-     Example: roslaunch mlg_stereo demo.launch            (sgbm, fast; backend:=mlg runs the shipped model, about 10 s a frame on 2 CPU cores)
-              roslaunch mlg_stereo demo.launch rviz:=true -->
+     Example: roslaunch mlg_stereo demo.launch                (the shipped model, a few seconds a frame on 2 CPU cores)
+              roslaunch mlg_stereo demo.launch rviz:=true
+              roslaunch mlg_stereo demo.launch backend:=sgbm   (stereo_image_proc's classical matcher)
+              roslaunch mlg_stereo demo.launch snapshot:=/tmp/aloe   (stores the first frame's outputs, then ends) -->
 <launch>
   <arg name="left" default="/usr/share/doc/opencv-doc/examples/data/aloeL.jpg"/>
   <arg name="right" default="/usr/share/doc/opencv-doc/examples/data/aloeR.jpg"/>
@@ -14,12 +16,13 @@
   <arg name="baseline" default="0.160"/>
   <arg name="rate" default="2.0"/>
   <arg name="camera" default="stereo"/>
-  <arg name="backend" default="sgbm"/>
+  <arg name="backend" default="mlg"/>
   <arg name="model" default=""/>
   <arg name="device" default="cpu"/>
   <arg name="input_scale" default="0.5"/>
   <arg name="max_disparity" default="128"/>            <!-- at input_scale 0.5: 256 full-size pixels -->
   <arg name="rviz" default="false"/>
+  <arg name="snapshot" default=""/>                    <!-- a folder: store one frame there and end the launch -->
 
   <node pkg="mlg_stereo" type="stereo_pair_publisher" name="stereo_pair_publisher" ns="$(arg camera)"
         output="screen" required="true">
@@ -41,5 +44,9 @@
     <arg name="input_scale" value="$(arg input_scale)"/>
     <arg name="max_disparity" value="$(arg max_disparity)"/>
   </include>
+  <node if="$(eval snapshot != '')" pkg="mlg_stereo" type="depth_snapshot" name="depth_snapshot"
+        ns="$(arg camera)" output="screen" required="true">
+    <param name="out_dir" value="$(arg snapshot)"/>
+  </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find mlg_stereo)/config/stereo_depth.rviz"/>
 </launch>

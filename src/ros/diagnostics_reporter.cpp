@@ -78,11 +78,6 @@ void DiagnosticsReporter::set_reconfigure_notes(const std::vector<std::string>& 
   reconfigure_notes_ = notes;
 }
 
-void DiagnosticsReporter::add_reconfigure_notes(const std::vector<std::string>& notes) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  reconfigure_notes_.insert(reconfigure_notes_.end(), notes.begin(), notes.end());
-}
-
 void DiagnosticsReporter::record_frame(const FrameReport& report) {
   std::lock_guard<std::mutex> lock(mutex_);
   const ros::WallTime now = ros::WallTime::now();

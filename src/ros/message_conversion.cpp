@@ -172,5 +172,56 @@ sensor_msgs::PointCloud2Ptr make_cloud_msg(const std_msgs::Header& header, const
   return cloud;
 }
 
+cv::Mat disparity_from_msg(const stereo_msgs::DisparityImage& msg) {
+  if (msg.image.encoding != enc::TYPE_32FC1) {
+    throw std::invalid_argument("DisparityImage.image has encoding '" + msg.image.encoding + "', expected 32FC1");
+  }
+  cv::Mat d = cv_bridge::toCvCopy(msg.image, enc::TYPE_32FC1)->image;
+  for (int y = 0; y < d.rows; ++y) {
+    float* row = d.ptr<float>(y);
+    for (int x = 0; x < d.cols; ++x) {
+      if (!(row[x] >= msg.min_disparity)) row[x] = kNaN;  // the message marks invalid as min_disparity - 1
+    }
+  }
+  return d;
+}
+
+cv::Mat depth_from_msg(const sensor_msgs::Image& msg) {
+  if (msg.encoding == enc::TYPE_32FC1) return cv_bridge::toCvCopy(msg, enc::TYPE_32FC1)->image;
+  if (msg.encoding != enc::TYPE_16UC1) {
+    throw std::invalid_argument("depth image has encoding '" + msg.encoding + "', expected 32FC1 or 16UC1");
+  }
+  const cv::Mat mm = cv_bridge::toCvCopy(msg, enc::TYPE_16UC1)->image;
+  cv::Mat metres(mm.size(), CV_32FC1);
+  for (int y = 0; y < mm.rows; ++y) {
+    const auto* in = mm.ptr<uint16_t>(y);
+    float* out = metres.ptr<float>(y);
+    for (int x = 0; x < mm.cols; ++x) out[x] = in[x] == 0 ? kNaN : static_cast<float>(in[x]) / 1000.0f;
+  }
+  return metres;
+}
+
+void cloud_from_msg(const sensor_msgs::PointCloud2& msg, cv::Mat* points, cv::Mat* bgr) {
+  for (const char* field : {"x", "y", "z", "rgb"}) {
+    const bool found = std::any_of(msg.fields.begin(), msg.fields.end(),
+                                   [&](const sensor_msgs::PointField& f) { return f.name == field; });
+    if (!found) throw std::invalid_argument(std::string("point cloud has no field '") + field + "'");
+  }
+  const int rows = static_cast<int>(msg.height), cols = static_cast<int>(msg.width);
+  points->create(rows, cols, CV_32FC3);
+  bgr->create(rows, cols, CV_8UC3);
+  sensor_msgs::PointCloud2ConstIterator<float> it_x(msg, "x"), it_y(msg, "y"), it_z(msg, "z");
+  sensor_msgs::PointCloud2ConstIterator<uint8_t> it_r(msg, "r"), it_g(msg, "g"), it_b(msg, "b");
+  for (int v = 0; v < rows; ++v) {
+    auto* p = points->ptr<cv::Vec3f>(v);
+    auto* c = bgr->ptr<cv::Vec3b>(v);
+    for (int u = 0; u < cols; ++u) {
+      p[u] = cv::Vec3f(*it_x, *it_y, *it_z);
+      c[u] = cv::Vec3b(*it_b, *it_g, *it_r);
+      ++it_x, ++it_y, ++it_z, ++it_r, ++it_g, ++it_b;
+    }
+  }
+}
+
 }  // namespace stereo_node
 }  // namespace mlg_stereo

@@ -2,9 +2,7 @@
 
 #include <algorithm>
 #include <fstream>
-#include <sstream>
 
-#include <boost/any.hpp>
 
 #include <ros/console.h>
 
@@ -42,27 +40,6 @@ void to_config(const FrameSettings& s, StereoDepthConfig* c) {
   c->confidence_threshold = s.confidence_threshold;
   c->point_cloud_decimation = s.point_cloud_decimation;
   c->points_max_rate = s.points_max_rate;
-}
-
-// The reconfigure server clamps launch-file values to the .cfg range without a word; name each one it will change.
-std::vector<std::string> out_of_range_launch_params(const ros::NodeHandle& private_nh) {
-  std::vector<std::string> notes;
-  for (const auto& d : StereoDepthConfig::__getParamDescriptions__()) {
-    double value = 0.0;
-    if ((d->type != "int" && d->type != "double") || !private_nh.getParam(d->name, value)) continue;
-    boost::any lo, hi;
-    d->getValue(StereoDepthConfig::__getMin__(), lo);
-    d->getValue(StereoDepthConfig::__getMax__(), hi);
-    const bool is_int = d->type == "int";
-    const double min = is_int ? boost::any_cast<int>(lo) : boost::any_cast<double>(lo);
-    const double max = is_int ? boost::any_cast<int>(hi) : boost::any_cast<double>(hi);
-    if (value >= min && value <= max) continue;
-    std::ostringstream text;
-    text << "parameter " << private_nh.resolveName(d->name) << " = " << value << " is outside [" << min << ", " << max
-         << "]; using " << std::min(std::max(value, min), max);
-    notes.push_back(text.str());
-  }
-  return notes;
 }
 
 // A textured dummy pair: enough structure that every backend runs its full path once.
@@ -116,11 +93,10 @@ bool StereoDepthNode::start() {
     return false;
   }
   // Before the model: the server reads the initial values (~iterations, ...) that the warm-up uses.
-  const std::vector<std::string> launch_notes = out_of_range_launch_params(private_nh_);
-  for (const auto& n : launch_notes) ROS_WARN("%s: %s", name_.c_str(), n.c_str());
-  reconfigure_ = std::make_unique<dynamic_reconfigure::Server<StereoDepthConfig>>(reconfigure_mutex_, private_nh_);
-  reconfigure_->setCallback([this](StereoDepthConfig& c, uint32_t level) { on_reconfigure(c, level); });
-  diagnostics_->add_reconfigure_notes(launch_notes);  // after the first callback, which resets the notes
+  reconfigure_ = std::make_unique<ReconfigureServer>(reconfigure_mutex_, private_nh_);
+  reconfigure_->set_callback([this](StereoDepthConfig& c, uint32_t level, const std::vector<std::string>& clamped) {
+    on_reconfigure(c, level, clamped);
+  });
   if (!load_matcher()) return false;
 
   worker_ = std::make_unique<InferenceWorker>([this](const StereoFrame& f) { process(f); });
@@ -189,8 +165,8 @@ double StereoDepthNode::warm_up() {
   return ms_between(start, Clock::now());
 }
 
-void StereoDepthNode::on_reconfigure(StereoDepthConfig& config, uint32_t) {
-  std::vector<std::string> notes;
+void StereoDepthNode::on_reconfigure(StereoDepthConfig& config, uint32_t, const std::vector<std::string>& clamped) {
+  std::vector<std::string> notes = clamped;
   const FrameSettings s = sanitize_settings(from_config(config), &notes);
   to_config(s, &config);  // the server publishes the adjusted values back to clients
   for (const auto& n : notes) ROS_WARN("%s: %s", name_.c_str(), n.c_str());

@@ -86,6 +86,11 @@ class LazyAndReconfigure(unittest.TestCase):
 
         cfg = client.update_configuration({'max_disparity': 5000, 'iterations': 1000})  # beyond the cfg range
         self.assertEqual((cfg['max_disparity'], cfg['iterations']), (768, 64))
+        v = self.diag.wait_for(lambda v, m: 'iterations = 1000' in v.get('reconfigure adjustments', ''), 10)
+        self.assertIsNotNone(v, 'a run-time value beyond the .cfg range must be reported: %s' % self.diag.values())
+        notes = v['reconfigure adjustments']
+        self.assertIn('stereo_depth/iterations = 1000 is outside [1, 64]; using 64', notes)
+        self.assertIn('stereo_depth/max_disparity = 5000 is outside [32, 768]; using 768', notes)
         client.update_configuration({'max_disparity': 64})
         pair, out = u.publish_until(self.inputs, self.pair, disparity, timeout=20)
         self.assertAlmostEqual(out.max_disparity, 64.0, places=3)

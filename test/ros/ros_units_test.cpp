@@ -178,6 +178,36 @@ TEST(MessageConversion, CloudIsOrganisedDecimatedAndColoured) {
   EXPECT_EQ(*b, 10);
 }
 
+// What the node publishes comes back as the values it was made from (depth_snapshot stores them).
+TEST(MessageConversion, MessagesConvertBackToTheirValues) {
+  cv::Mat d(4, 6, CV_32FC1, cv::Scalar(std::nanf("")));
+  d.at<float>(1, 2) = -3.5f;  // negative but inside the range when cx_l - cx_r > 0
+  d.at<float>(3, 5) = 40.25f;
+  const auto disparity = ms::disparity_from_msg(*ms::make_disparity_msg(std_msgs::Header(), d, {100, 0.1, -4, 60, 1.0 / 16}));
+  EXPECT_FLOAT_EQ(disparity.at<float>(1, 2), -3.5f);
+  EXPECT_FLOAT_EQ(disparity.at<float>(3, 5), 40.25f);
+  EXPECT_TRUE(std::isnan(disparity.at<float>(0, 0)));
+  EXPECT_EQ(cv::countNonZero(disparity == disparity), 2);  // NaN != NaN: exactly two valid pixels
+
+  cv::Mat z = (cv::Mat_<float>(1, 3) << 0.5f, std::nanf(""), 2.25f);
+  const cv::Mat mm = ms::depth_from_msg(*ms::make_depth_msg(std_msgs::Header(), z, "16UC1"));
+  EXPECT_FLOAT_EQ(mm.at<float>(0, 0), 0.5f);
+  EXPECT_TRUE(std::isnan(mm.at<float>(0, 1)));
+  EXPECT_FLOAT_EQ(mm.at<float>(0, 2), 2.25f);
+  EXPECT_THROW(ms::depth_from_msg(image(2, 2, "mono8")), std::invalid_argument);
+
+  cv::Mat points(3, 4, CV_32FC3), bgr(3, 4, CV_8UC3);
+  cv::randu(points, -5.0, 5.0);
+  cv::randu(bgr, 0, 255);
+  cv::Mat p2, c2;
+  ms::cloud_from_msg(*ms::make_cloud_msg(std_msgs::Header(), points, bgr, 1), &p2, &c2);
+  EXPECT_EQ(cv::norm(points, p2, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(bgr, c2, cv::NORM_INF), 0.0);
+  sensor_msgs::PointCloud2 xyz_only;
+  sensor_msgs::PointCloud2Modifier(xyz_only).setPointCloud2FieldsByString(1, "xyz");
+  EXPECT_THROW(ms::cloud_from_msg(xyz_only, &p2, &c2), std::invalid_argument);
+}
+
 TEST(FrameSettings, MaxDisparitySnapsToMultiplesOf32AndReports) {
   EXPECT_EQ(ms::snap_max_disparity(100), 96);
   EXPECT_EQ(ms::snap_max_disparity(10), 32);

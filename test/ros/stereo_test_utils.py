@@ -122,6 +122,11 @@ class Collector(object):
         wait_until(lambda: self.get(stamp) is not None, timeout)
         return self.get(stamp)
 
+    def first(self):
+        """The message with the earliest stamp, or None."""
+        with self.lock:
+            return self.by_stamp[min(self.by_stamp)] if self.by_stamp else None
+
     def stamps(self):
         with self.lock:
             return set(self.by_stamp.keys())

@@ -44,7 +44,6 @@ class DiagnosticsReporter {
   void set_inputs_subscribed(bool subscribed);
   void set_static_settings(const std::map<std::string, std::string>& settings);
   void set_reconfigure_notes(const std::vector<std::string>& notes);
-  void add_reconfigure_notes(const std::vector<std::string>& notes);
   void record_frame(const FrameReport& report);
   void record_bad_input(const std::string& reason);
   void record_frame_without_subscriber();

@@ -54,5 +54,14 @@ sensor_msgs::CameraInfoPtr make_depth_info(const std_msgs::Header& header, const
 sensor_msgs::PointCloud2Ptr make_cloud_msg(const std_msgs::Header& header, const cv::Mat& points,
                                            const cv::Mat& bgr, int decimation);
 
+// Back to cv::Mat, for tools that store what the node published (depth_snapshot). Throw std::invalid_argument
+// naming the field or encoding when the message is not what the node publishes.
+// DisparityImage -> CV_32FC1 in the message's convention, NaN where invalid (below min_disparity).
+cv::Mat disparity_from_msg(const stereo_msgs::DisparityImage& msg);
+// 32FC1 metres (NaN invalid) or 16UC1 millimetres (0 invalid) -> CV_32FC1 metres, NaN invalid.
+cv::Mat depth_from_msg(const sensor_msgs::Image& msg);
+// Organised x, y, z, rgb cloud -> CV_32FC3 points and CV_8UC3 BGR colours of height x width.
+void cloud_from_msg(const sensor_msgs::PointCloud2& msg, cv::Mat* points, cv::Mat* bgr);
+
 }  // namespace stereo_node
 }  // namespace mlg_stereo

@@ -6,9 +6,9 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include <boost/thread/recursive_mutex.hpp>
-#include <dynamic_reconfigure/server.h>
 #include <ros/node_handle.h>
 
 #include "mlg_stereo/StereoDepthConfig.h"
@@ -21,6 +21,7 @@
 #include "mlg_stereo/ros/keyed_throttle.hpp"
 #include "mlg_stereo/ros/node_params.hpp"
 #include "mlg_stereo/ros/output_publishers.hpp"
+#include "mlg_stereo/ros/reconfigure_server.hpp"
 #include "mlg_stereo/ros/sync_monitor.hpp"
 
 namespace mlg_stereo {
@@ -41,7 +42,7 @@ class StereoDepthNode {
  private:
   bool load_matcher();
   double warm_up();
-  void on_reconfigure(StereoDepthConfig& config, uint32_t level);
+  void on_reconfigure(StereoDepthConfig& config, uint32_t level, const std::vector<std::string>& clamped);
   FrameSettings settings_snapshot() const;
   void on_frame(StereoFrame frame);
   void process(const StereoFrame& frame);
@@ -62,7 +63,7 @@ class StereoDepthNode {
   mutable std::mutex settings_mutex_;
   FrameSettings settings_;
   boost::recursive_mutex reconfigure_mutex_;
-  std::unique_ptr<dynamic_reconfigure::Server<StereoDepthConfig>> reconfigure_;
+  std::unique_ptr<ReconfigureServer> reconfigure_;
 
   std::unique_ptr<SyncMonitor> sync_monitor_;
   KeyedThrottle bad_input_log_{5.0};
