@@ -21,3 +21,17 @@ ctest --output-on-failure
 if command -v catkin_test_results >/dev/null && [ -d test_results ]; then
   catkin_test_results test_results
 fi
+cd ..
+# The network, trainer, benchmark and their tests must also build where only libtorch exists (a GPU machine
+# without ROS or OpenCV development files): build that configuration too and run its tests.
+# MLG_SKIP_LIBTORCH_ONLY=1 leaves it out (about 10 minutes on 2 cores).
+if [ "${MLG_SKIP_LIBTORCH_ONLY:-0}" != 1 ]; then
+  cmake -S . -B build_libtorch_only -DMLG_STEREO_WITH_ROS=OFF -DCMAKE_DISABLE_FIND_PACKAGE_OpenCV=TRUE \
+    -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
+  cmake --build build_libtorch_only -j"$(nproc)"
+  if readelf -d build_libtorch_only/bin/mlg_stereo | grep -E "NEEDED.*(opencv|roscpp)"; then
+    echo "the libtorch-only mlg_stereo links OpenCV or ROS directly" >&2
+    exit 1
+  fi
+  (cd build_libtorch_only && ctest --output-on-failure)
+fi

@@ -88,6 +88,8 @@ TEST_F(ToolCli, TrainErrorsNameTheProblem) {
   EXPECT_NE(r.output.find("--output"), std::string::npos) << r.output;
 }
 
+// eval reads images: it exists only where OpenCV does (a libtorch-only build has train, bench and info).
+#ifdef MLG_STEREO_HAVE_OPENCV
 std::string middlebury2001() {
   const std::string root = std::string(MLG_SHARED_DIR) + "/data/middlebury2001";
   return fs::exists(root + "/datasets.xml") ? root : "";
@@ -137,6 +139,8 @@ TEST_F(ToolCli, EvalRunsBackendsSideBySideAndRejectsBadValues) {
   EXPECT_NE(r.output.find("missing"), std::string::npos) << r.output;
 }
 
+#endif  // MLG_STEREO_HAVE_OPENCV
+
 TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
   const auto json = file("bench.json");
   const auto r = run_cli("bench --config tiny --size 128x96 --iters 1 --iters 2 --runs 1 --threads 2 --json " + json);
@@ -160,7 +164,11 @@ TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
     }
     const double total = c.at("total_ms").as_number();
     EXPECT_NEAR(sum, total, 0.1 * total + 2.0);  // the stages partition the pass
+#ifdef MLG_STEREO_HAVE_OPENCV
     EXPECT_NEAR(c.at("ratio_vs_sgbm").as_number(), total / c.at("sgbm_ms").as_number(), 1e-6);
+#else
+    EXPECT_TRUE(c.at("sgbm_ms").is_null()) << "no SGBM without OpenCV";
+#endif
     EXPECT_GT(c.at("peak_memory_mb").as_number(), 10.0);
   }
   const auto bad = run_cli("bench --size 12x12");
