@@ -1,5 +1,7 @@
 #include "mlg_stereo/network/attention_ops.hpp"
 
+#include "mlg_stereo/network/cpu_attention_kernel.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -11,6 +13,14 @@ torch::Tensor unfused_attention(const torch::Tensor& q, const torch::Tensor& k, 
   const double scale = 1.0 / std::sqrt(static_cast<double>(q.size(-1)));
   auto logits = torch::matmul(q * scale, k.transpose(-2, -1));  // ... x Lq x Lk
   return torch::matmul(torch::softmax(logits, -1), v);
+}
+
+// One query per item (the LGRU's guidance: a query per pixel against a few GCV tokens): the logits and the
+// weighted sum as reductions, instead of 1.13's one tiny matrix product per item and head.
+torch::Tensor single_query_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
+  const double scale = 1.0 / std::sqrt(static_cast<double>(q.size(-1)));
+  auto weights = torch::softmax((q * k).sum(-1, true) * scale, -2);  // ... x Lk x 1
+  return (weights * v).sum(-2, true);                                // ... x 1 x dv
 }
 
 }  // namespace
@@ -41,6 +51,8 @@ torch::Tensor scaled_dot_product(const torch::Tensor& q, const torch::Tensor& k,
 #if TORCH_VERSION_MAJOR >= 2
   return at::scaled_dot_product_attention(q, k, v);
 #else
+  if (fused_cpu_attention_applies(q, k, v)) return fused_cpu_attention(q, k, v);  // inference on x86-64
+  if (q.size(-2) == 1 && k.size(-2) <= 64) return single_query_attention(q, k, v);
   return attention_in_blocks(q, k, v);
 #endif
 }

@@ -6,6 +6,16 @@ namespace F = torch::nn::functional;
 
 namespace mlg_stereo {
 
+torch::Tensor fast_conv3d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
+                          int64_t stride, int64_t padding) {
+  const bool gradients = torch::GradMode::is_enabled() && (x.requires_grad() || weight.requires_grad());
+  if (!x.is_cpu() || x.scalar_type() != torch::kFloat || gradients || !at::hasMKLDNN() || x.dim() != 5) {
+    return torch::conv3d(x, weight, bias, stride, padding);
+  }
+  return at::mkldnn_convolution(x.contiguous(), weight.contiguous(), bias, {padding, padding, padding},
+                                {stride, stride, stride}, {1, 1, 1}, 1);
+}
+
 torch::Tensor doubling_transposed_conv3d(const torch::Tensor& x, const torch::Tensor& weight) {
   TORCH_CHECK(x.dim() == 5 && weight.dim() == 5 && weight.size(2) == 4 && weight.size(3) == 4 && weight.size(4) == 4,
               "doubling_transposed_conv3d: expects N x C x D x H x W and a 4x4x4 kernel");
@@ -20,7 +30,7 @@ torch::Tensor doubling_transposed_conv3d(const torch::Tensor& x, const torch::Te
       for (int64_t c = 0; c < 2; ++c) {
         auto k = kernel.index_select(2, taps(a)).index_select(3, taps(b)).index_select(4, taps(c));
         auto window = padded.narrow(2, a, d + 1).narrow(3, b, h + 1).narrow(4, c, w + 1);
-        parities.push_back(torch::conv3d(window, k));  // N x Cout x D x H x W
+        parities.push_back(fast_conv3d(window, k));  // N x Cout x D x H x W
       }
     }
   }
@@ -30,6 +40,8 @@ torch::Tensor doubling_transposed_conv3d(const torch::Tensor& x, const torch::Te
 
 BasicConv3dImpl::BasicConv3dImpl(const BasicConv3dOptions& o) {
   doubling_ = o.transposed && o.kernel == 4 && o.stride == 2 && o.padding == 1;
+  stride_ = o.stride;
+  padding_ = o.padding;
   if (o.transposed) {
     deconv = register_module("conv", torch::nn::ConvTranspose3d(
                                          torch::nn::ConvTranspose3dOptions(o.in_channels, o.out_channels, o.kernel)
@@ -44,7 +56,7 @@ BasicConv3dImpl::BasicConv3dImpl(const BasicConv3dOptions& o) {
 torch::Tensor BasicConv3dImpl::forward(const torch::Tensor& x) {
   torch::Tensor y;
   if (conv) {
-    y = conv->forward(x);
+    y = fast_conv3d(x, conv->weight, {}, stride_, padding_);
   } else if (x.is_cpu() && doubling_) {
     y = doubling_transposed_conv3d(x, deconv->weight);
   } else {

@@ -1,4 +1,5 @@
 #include "mlg_stereo/network/dinov2_mlp.hpp"
+#include "mlg_stereo/network/linear_layer.hpp"
 
 namespace nn = torch::nn;
 
@@ -10,7 +11,7 @@ Dinov2MlpImpl::Dinov2MlpImpl(int64_t dim, int64_t hidden) {
 }
 
 torch::Tensor Dinov2MlpImpl::forward(const torch::Tensor& x) {
-  return fc2->forward(torch::gelu(fc1->forward(x)));
+  return apply_linear(fc2, torch::gelu(apply_linear(fc1, x)));
 }
 
 }  // namespace mlg_stereo

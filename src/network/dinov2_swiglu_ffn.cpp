@@ -1,4 +1,5 @@
 #include "mlg_stereo/network/dinov2_swiglu_ffn.hpp"
+#include "mlg_stereo/network/linear_layer.hpp"
 
 namespace nn = torch::nn;
 
@@ -10,8 +11,8 @@ Dinov2SwigluFfnImpl::Dinov2SwigluFfnImpl(int64_t dim, int64_t hidden) {
 }
 
 torch::Tensor Dinov2SwigluFfnImpl::forward(const torch::Tensor& x) {
-  auto halves = w12->forward(x).chunk(2, -1);
-  return w3->forward(torch::silu(halves[0]) * halves[1]);
+  auto halves = apply_linear(w12, x).chunk(2, -1);
+  return apply_linear(w3, torch::silu(halves[0]) * halves[1]);
 }
 
 }  // namespace mlg_stereo

@@ -1,6 +1,7 @@
 #include "mlg_stereo/network/disparity_attention.hpp"
 
 #include "mlg_stereo/network/attention_ops.hpp"
+#include "mlg_stereo/network/linear_layer.hpp"
 
 namespace mlg_stereo {
 
@@ -17,7 +18,7 @@ DisparityAttentionImpl::DisparityAttentionImpl(const ModelConfig& config) : head
 
 torch::Tensor DisparityAttentionImpl::forward(const torch::Tensor& x) {
   auto u = norm1->forward(x);
-  auto y = x + proj->forward(multi_head_attention(q->forward(u), k->forward(u), v->forward(u), heads));
+  auto y = x + apply_linear(proj, multi_head_attention(apply_linear(q, u), apply_linear(k, u), apply_linear(v, u), heads));
   return y + ffn->forward(norm2->forward(y));
 }
 

@@ -1,4 +1,5 @@
 #include "mlg_stereo/network/feed_forward.hpp"
+#include "mlg_stereo/network/linear_layer.hpp"
 
 namespace mlg_stereo {
 
@@ -7,6 +8,6 @@ FeedForwardImpl::FeedForwardImpl(int64_t dim, int64_t hidden) {
   fc2 = register_module("fc2", torch::nn::Linear(hidden, dim));
 }
 
-torch::Tensor FeedForwardImpl::forward(const torch::Tensor& x) { return fc2->forward(torch::gelu(fc1->forward(x))); }
+torch::Tensor FeedForwardImpl::forward(const torch::Tensor& x) { return apply_linear(fc2, torch::gelu(apply_linear(fc1, x))); }
 
 }  // namespace mlg_stereo

@@ -1,6 +1,7 @@
 #include "mlg_stereo/network/global_guidance.hpp"
 
 #include "mlg_stereo/network/attention_ops.hpp"
+#include "mlg_stereo/network/linear_layer.hpp"
 #include "mlg_stereo/network/positional_encoding.hpp"
 
 namespace nn = torch::nn;
@@ -40,7 +41,7 @@ GlobalGuidanceImpl::GlobalGuidanceImpl(const ModelConfig& config)
 
 GuidanceMemory GlobalGuidanceImpl::keys_values(const torch::Tensor& gcv) {
   TORCH_CHECK(gcv.dim() == 3, "GlobalGuidance: GCV must be P x L x C, got ", gcv.sizes());
-  return {k_(gcv), v_(gcv)};
+  return {apply_linear(k_, gcv), apply_linear(v_, gcv)};
 }
 
 torch::Tensor GlobalGuidanceImpl::encode_query(const torch::Tensor& lookup) { return query_encoder_->forward(lookup); }
@@ -54,9 +55,9 @@ torch::Tensor GlobalGuidanceImpl::forward(const torch::Tensor& lookup, const tor
   // The disparity encoding tells the query where on the row it currently points (FlowFormer adds the flow
   // coordinate the same way).
   auto position = sine_encoding_1d(pixels_to_tokens(disparity).squeeze(-1), query_dim_);  // P x 1 x Cq
-  auto u = q_(norm1_(q) + position);
+  auto u = apply_linear(q_, norm1_(q) + position);
   auto attended = multi_head_attention(u, memory.keys, memory.values, heads_);  // P x 1 x Cq
-  auto enhanced = q + proj_(torch::cat({attended, q}, -1));
+  auto enhanced = q + apply_linear(proj_, torch::cat({attended, q}, -1));
   enhanced = enhanced + ffn_->forward(norm2_(enhanced));
   return tokens_to_pixels(enhanced, query_map);
 }

@@ -4,6 +4,7 @@
 
 #include "mlg_stereo/network/attention_ops.hpp"
 #include "mlg_stereo/network/positional_encoding.hpp"
+#include "mlg_stereo/network/linear_layer.hpp"
 
 namespace mlg_stereo {
 
@@ -56,14 +57,14 @@ torch::Tensor GlobalSubsampledAttentionImpl::attend(const torch::Tensor& x, cons
   const auto b = x.size(0), l = x.size(1), h = x.size(2), w = x.size(3), c = x.size(4);
   TORCH_CHECK(h % ratio == 0 && w % ratio == 0, "GlobalSubsampledAttention: ", h, " x ", w,
               " is not a multiple of the sub-sampling ratio ", ratio);
-  auto context = context_proj->forward(feature).unsqueeze(1).expand({b, l, h, w, -1});
+  auto context = apply_linear(context_proj, feature).unsqueeze(1).expand({b, l, h, w, -1});
   auto qk_in = torch::cat({x, context}, -1).reshape({b * l, h, w, -1});  // BL x H x W x (C+Cctx)
-  auto query = q->forward(qk_in.reshape({b * l, h * w, -1}) + grid_encoding(h, w, 1, qk_in.size(3), x.options()));
+  auto query = apply_linear(q, qk_in.reshape({b * l, h * w, -1}) + grid_encoding(h, w, 1, qk_in.size(3), x.options()));
   // Sub-sampled cell (i, j) is encoded at the coordinates of its top-left pixel (sr j, sr i).
   auto keys = subsample(sr_key, qk_in) + grid_encoding(h / ratio, w / ratio, ratio, c, x.options());
   auto values = subsample(sr_value, x.reshape({b * l, h, w, c}));
-  auto out = attention_in_chunks(query, k->forward(keys), v->forward(values));  // BL x HW x C
-  return proj->forward(out.reshape({b, l, h, w, c}));
+  auto out = attention_in_chunks(query, apply_linear(k, keys), apply_linear(v, values));  // BL x HW x C
+  return apply_linear(proj, out.reshape({b, l, h, w, c}));
 }
 
 torch::Tensor GlobalSubsampledAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& feature) {

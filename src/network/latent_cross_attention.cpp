@@ -1,6 +1,7 @@
 #include "mlg_stereo/network/latent_cross_attention.hpp"
 
 #include "mlg_stereo/network/attention_ops.hpp"
+#include "mlg_stereo/network/linear_layer.hpp"
 
 namespace mlg_stereo {
 
@@ -18,9 +19,9 @@ LatentCrossAttentionImpl::LatentCrossAttentionImpl(const ModelConfig& config) : 
 
 torch::Tensor LatentCrossAttentionImpl::forward(const torch::Tensor& tokens) {
   // The queries are the same for every pixel: projected once.
-  auto query = q->forward(norm1->forward(latents));  // L x C
-  auto attended = shared_query_attention(query, k->forward(tokens), v->forward(tokens), heads);  // N x L x C
-  auto s = latents.unsqueeze(0) + proj->forward(attended);
+  auto query = apply_linear(q, norm1->forward(latents));  // L x C
+  auto attended = shared_query_attention(query, apply_linear(k, tokens), apply_linear(v, tokens), heads);  // N x L x C
+  auto s = latents.unsqueeze(0) + apply_linear(proj, attended);
   return s + ffn->forward(norm2->forward(s));
 }
 

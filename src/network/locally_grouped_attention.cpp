@@ -2,6 +2,7 @@
 
 #include "mlg_stereo/network/attention_ops.hpp"
 #include "mlg_stereo/network/positional_encoding.hpp"
+#include "mlg_stereo/network/linear_layer.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -43,11 +44,11 @@ torch::Tensor LocallyGroupedAttentionImpl::attend(const torch::Tensor& x, const 
   const auto b = x.size(0), l = x.size(1), h = x.size(2), w = x.size(3);
   TORCH_CHECK(h % window == 0 && w % window == 0, "LocallyGroupedAttention: ", h, " x ", w,
               " is not a multiple of the window ", window);
-  auto context = context_proj->forward(feature).unsqueeze(1).expand({b, l, h, w, -1});  // B x L x H x W x Cctx
+  auto context = apply_linear(context_proj, feature).unsqueeze(1).expand({b, l, h, w, -1});  // B x L x H x W x Cctx
   auto qk_in = to_windows(torch::cat({x, context}, -1), window);                        // nW x ws² x (C+Cctx)
   qk_in = qk_in + window_encoding(window, qk_in.size(2), qk_in.options());
-  auto out = multi_head_attention(q->forward(qk_in), k->forward(qk_in), v->forward(to_windows(x, window)), heads);
-  return proj->forward(from_windows(out, b, l, h, w, window));
+  auto out = multi_head_attention(apply_linear(q, qk_in), apply_linear(k, qk_in), apply_linear(v, to_windows(x, window)), heads);
+  return apply_linear(proj, from_windows(out, b, l, h, w, window));
 }
 
 torch::Tensor LocallyGroupedAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& feature) {

@@ -24,6 +24,7 @@ class BasicConv3dImpl : public torch::nn::Module {
 
  private:
   bool doubling_ = false;  // a k4 s2 p1 transposed convolution: doubling_transposed_conv3d on the CPU
+  int64_t stride_ = 1, padding_ = 1;
 };
 TORCH_MODULE(BasicConv3d);
 
@@ -32,5 +33,11 @@ TORCH_MODULE(BasicConv3d);
 // convolutions on the CPU through slow_conv_transpose3d: 203 ms against 35 ms this way for the hourglass's
 // last up-sampling at 640x480 (16 -> 8 channels, 24 x 60 x 80 in).
 torch::Tensor doubling_transposed_conv3d(const torch::Tensor& x, const torch::Tensor& weight);
+
+// torch::conv3d (cubic stride and padding, no dilation or groups). For CPU inference in float32 it calls
+// oneDNN directly: libtorch 1.13 sends small volumes (batch 1, N C D H <= 20480, kernels <= 3) to its
+// reference loop slow_conv3d, 5-8x slower (32 x 12 x 30 x 40 by 3x3x3: 27.9 -> 3.8 ms).
+torch::Tensor fast_conv3d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias = {},
+                          int64_t stride = 1, int64_t padding = 0);
 
 }  // namespace mlg_stereo

@@ -1,10 +1,11 @@
 // The blocked attention of libtorch 1.13 builds against a loop over the formula, whichever way it splits the
-// work, with gradients; the size-keyed constant cache.
+// work, with gradients; the fused CPU kernel against the same loop; the size-keyed constant cache.
 #include <gtest/gtest.h>
 
 #include "lgcv_test_reference.hpp"
 #include "mlg_stereo/network/attention_ops.hpp"
 #include "mlg_stereo/network/constant_cache.hpp"
+#include "mlg_stereo/network/cpu_attention_kernel.hpp"
 
 namespace {
 
@@ -67,6 +68,57 @@ TEST(AttentionOps, SharedQueriesMatchExpandedQueriesWithGradients) {
     EXPECT_TRUE(torch::allclose(out.detach(), truth, 1e-12, 1e-12)) << block;
     EXPECT_TRUE(torch::allclose(grads(out), expanded_grads, 1e-12, 1e-12)) << block;
   }
+}
+
+// Key counts around the 8-lane width (padding), one key, several items, large logits (the max subtraction),
+// every supported head width; in float64 truth, compared in float32.
+TEST(AttentionOps, FusedCpuKernelMatchesTheFormula) {
+  torch::InferenceMode inference;
+  auto probe = torch::zeros({1, 1, 8});
+  if (!mlg_stereo::fused_cpu_attention_applies(probe, probe, probe)) {
+    GTEST_SKIP() << "this CPU or build has no AVX2/FMA: the fused kernel is not used here";
+  }
+  torch::manual_seed(5);
+  for (int64_t d : {8, 16, 32}) {
+    for (int64_t lk : {1, 7, 8, 13, 300}) {
+      for (double magnitude : {1.0, 12.0}) {
+        auto q = torch::randn({3, 2, 70, d}, torch::kFloat64) * magnitude, k = torch::randn({3, 2, lk, d}, torch::kFloat64);
+        auto v = torch::randn({3, 2, lk, d}, torch::kFloat64);
+        const auto truth = loop_attention(q, k, v);
+        auto out = mlg_stereo::fused_cpu_attention(q.to(torch::kFloat), k.to(torch::kFloat), v.to(torch::kFloat));
+        ASSERT_EQ(out.sizes(), truth.sizes());
+        const double err = (out.to(torch::kFloat64) - truth).abs().max().item<double>();
+        EXPECT_LT(err, 2e-5) << "d " << d << ", keys " << lk << ", logit scale " << magnitude;
+      }
+    }
+  }
+  // Non-contiguous inputs (heads split by a transpose, as multi_head_attention passes them) give the same.
+  auto q = torch::randn({2, 40, 4, 8}).transpose(1, 2), k = torch::randn({2, 30, 4, 8}).transpose(1, 2);
+  auto v = torch::randn({2, 30, 4, 8}).transpose(1, 2);
+  EXPECT_TRUE(torch::allclose(mlg_stereo::fused_cpu_attention(q, k, v), attention_in_blocks(q, k, v), 1e-5, 1e-5));
+}
+
+TEST(AttentionOps, FusedCpuKernelLeavesTrainingAndOtherShapesToTheUnfusedPath) {
+  auto q = torch::randn({1, 2, 5, 8}), k = torch::randn({1, 2, 6, 8});
+  EXPECT_FALSE(mlg_stereo::fused_cpu_attention_applies(q.clone().requires_grad_(), k, k)) << "no backward";
+  EXPECT_FALSE(mlg_stereo::fused_cpu_attention_applies(q.to(torch::kFloat64), k, k)) << "float32 only";
+  auto q12 = torch::randn({1, 2, 5, 12}), k12 = torch::randn({1, 2, 6, 12});
+  EXPECT_FALSE(mlg_stereo::fused_cpu_attention_applies(q12, k12, k12)) << "head width 12 is not compiled";
+  EXPECT_FALSE(mlg_stereo::fused_cpu_attention_applies(q, k, torch::randn({1, 2, 6, 16}))) << "dv != d";
+  EXPECT_THROW(mlg_stereo::fused_cpu_attention(q12, k12, k12), c10::Error);
+}
+
+// One query per item (head width 4: not the fused kernel's), with gradients, against the loop.
+TEST(AttentionOps, SingleQueryPerItemMatchesTheFormula) {
+  torch::manual_seed(6);
+  auto q = torch::randn({50, 4, 1, 4}, torch::kFloat64).requires_grad_(), k = torch::randn({50, 4, 4, 4}, torch::kFloat64);
+  auto v = torch::randn({50, 4, 4, 4}, torch::kFloat64);
+  auto out = mlg_stereo::scaled_dot_product(q, k, v);
+  ASSERT_EQ(out.sizes(), (std::vector<int64_t>{50, 4, 1, 4}));
+  EXPECT_TRUE(torch::allclose(out, loop_attention(q.detach(), k, v), 1e-12, 1e-12));
+  auto g = torch::autograd::grad({out.sum()}, {q});
+  auto g_blocks = torch::autograd::grad({attention_in_blocks(q, k, v).sum()}, {q});
+  EXPECT_TRUE(torch::allclose(g[0], g_blocks[0], 1e-12, 1e-12));
 }
 
 TEST(AttentionOps, ConstantCacheMakesEachSizeOnce) {

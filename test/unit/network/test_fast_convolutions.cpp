@@ -1,11 +1,42 @@
 // Faster forms of two convolutions (the hourglass's transposed 3-D convolution, the disparity head's
-// one-channel output) against libtorch's own, values and gradients.
+// one-channel output) and of Linear on many rows against libtorch's own, values and gradients.
 #include <gtest/gtest.h>
 
 #include "mlg_stereo/network/basic_conv3d.hpp"
 #include "mlg_stereo/network/disparity_head.hpp"
+#include "mlg_stereo/network/linear_layer.hpp"
 
 namespace {
+
+// The oneDNN route (inference, many rows) and the plain one (gradients, few rows) both equal Linear's forward.
+TEST(LinearLayer, ConvolutionRouteEqualsLinearWithAndWithoutBias) {
+  torch::manual_seed(13);
+  for (bool bias : {true, false}) {
+    torch::nn::Linear layer(torch::nn::LinearOptions(24, 40).bias(bias));
+    auto x = torch::randn({3, mlg_stereo::kLinearConvolutionRows / 2 + 5, 24});  // over the threshold in all
+    auto truth = layer->forward(x).detach();
+    torch::Tensor fast;
+    {
+      torch::InferenceMode inference;
+      fast = mlg_stereo::apply_linear(layer, x);
+    }
+    ASSERT_EQ(fast.sizes(), truth.sizes());
+    EXPECT_TRUE(torch::allclose(fast, truth, 1e-5, 1e-5)) << "bias " << bias;
+    // A transposed (non-contiguous) input and a few rows.
+    auto xt = torch::randn({24, 5000}).t();
+    EXPECT_TRUE(torch::allclose(mlg_stereo::apply_linear(layer, xt).detach(), layer->forward(xt).detach(), 1e-5, 1e-5));
+    auto small = torch::randn({7, 24});
+    EXPECT_TRUE(torch::allclose(mlg_stereo::apply_linear(layer, small), layer->forward(small), 0, 0));
+  }
+  torch::nn::Linear layer(8, 4);
+  auto x = torch::randn({mlg_stereo::kLinearConvolutionRows + 1, 8}, torch::requires_grad());
+  auto y = mlg_stereo::apply_linear(layer, x);
+  ASSERT_TRUE(y.requires_grad()) << "training keeps gradients";
+  auto g = torch::autograd::grad({y.sum()}, {x, layer->weight});
+  auto g_truth = torch::autograd::grad({layer->forward(x).sum()}, {x, layer->weight});
+  EXPECT_TRUE(torch::allclose(g[0], g_truth[0]));
+  EXPECT_TRUE(torch::allclose(g[1], g_truth[1], 1e-4, 1e-4));
+}
 
 TEST(BasicConv3d, DoublingTransposedConvEqualsConvTranspose3d) {
   torch::manual_seed(11);
@@ -20,6 +51,27 @@ TEST(BasicConv3d, DoublingTransposedConvEqualsConvTranspose3d) {
   auto g_ours = torch::autograd::grad({(ours * weights).sum()}, {x, w});
   EXPECT_TRUE(torch::allclose(g_ours[0], g_truth[0], 1e-12, 1e-12));
   EXPECT_TRUE(torch::allclose(g_ours[1], g_truth[1], 1e-12, 1e-12));
+}
+
+// The oneDNN call for inference equals libtorch's conv3d on a volume small enough for its slow reference loop,
+// with stride, padding and bias; with gradients it is libtorch's own.
+TEST(BasicConv3d, InferenceConv3dEqualsTorchConv3d) {
+  torch::manual_seed(14);
+  auto x = torch::randn({1, 6, 5, 9, 11}), w = torch::randn({4, 6, 3, 3, 3}), b = torch::randn({4});
+  for (int64_t stride : {1, 2}) {
+    auto truth = torch::conv3d(x, w, b, stride, 1);
+    torch::Tensor ours;
+    {
+      torch::InferenceMode inference;
+      ours = mlg_stereo::fast_conv3d(x, w, b, stride, 1);
+    }
+    ASSERT_EQ(ours.sizes(), truth.sizes());
+    EXPECT_TRUE(torch::allclose(ours, truth, 1e-4, 1e-4)) << "stride " << stride;
+  }
+  auto wg = w.clone().requires_grad_();
+  auto y = mlg_stereo::fast_conv3d(x, wg, {}, 1, 0);
+  EXPECT_TRUE(y.requires_grad());
+  EXPECT_TRUE(torch::allclose(y, torch::conv3d(x, wg), 1e-5, 1e-5));
 }
 
 TEST(BasicConv3d, TransposedModuleUsesItsRegisteredWeight) {

@@ -1,0 +1,23 @@
+#include "mlg_stereo/network/linear_layer.hpp"
+
+#include <vector>
+
+namespace mlg_stereo {
+
+torch::Tensor apply_linear(const torch::nn::Linear& layer, const torch::Tensor& x) {
+  const auto& weight = layer->weight;
+  const int64_t in = weight.size(1), out = weight.size(0);
+  const int64_t rows = x.dim() == 0 ? 0 : x.numel() / in;
+  const bool gradients = torch::GradMode::is_enabled() && (x.requires_grad() || weight.requires_grad());
+  if (!x.device().is_cpu() || x.scalar_type() != torch::kFloat || gradients || rows < kLinearConvolutionRows ||
+      x.size(-1) != in) {
+    return torch::nn::functional::linear(x, weight, layer->bias);
+  }
+  auto image = x.contiguous().view({1, rows, 1, in}).permute({0, 3, 1, 2});  // 1 x in x rows x 1, channels last
+  auto y = torch::conv2d(image, weight.view({out, in, 1, 1}), layer->bias);  // 1 x out x rows x 1
+  std::vector<int64_t> shape(x.sizes().begin(), x.sizes().end());
+  shape.back() = out;
+  return y.permute({0, 2, 3, 1}).reshape(shape);
+}
+
+}  // namespace mlg_stereo
