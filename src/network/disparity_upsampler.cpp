@@ -1,6 +1,7 @@
 #include "mlg_stereo/network/disparity_upsampler.hpp"
 
 #include "mlg_stereo/network/context_upsample.hpp"
+#include "mlg_stereo/network/doubling_deconv2d.hpp"
 
 namespace nn = torch::nn;
 
@@ -29,11 +30,11 @@ DisparityUpsamplerImpl::DisparityUpsamplerImpl(int64_t hidden_dim) {
 
 torch::Tensor DisparityUpsamplerImpl::weights(const torch::Tensor& hidden, const torch::Tensor& stem2x) {
   auto mask = 0.25 * torch::relu(mask_conv_(hidden));  // B x 32 x H4 x W4
-  auto up = leaky(up_norm_(up_conv_(mask)));           // B x 32 x H/2 x W/2
+  auto up = leaky(up_norm_(apply_transposed_conv2d(up_conv_, mask)));  // B x 32 x H/2 x W/2
   TORCH_CHECK(up.sizes() == stem2x.sizes(), "DisparityUpsampler: stem2x ", stem2x.sizes(), " does not match ",
               up.sizes());
   auto fused = leaky(fuse_norm_(fuse_conv_(torch::cat({up, stem2x}, 1))));  // B x 64 x H/2 x W/2
-  return torch::softmax(weight_conv_(fused), 1);                            // B x 9 x H x W
+  return torch::softmax(apply_transposed_conv2d(weight_conv_, fused), 1);   // B x 9 x H x W
 }
 
 torch::Tensor DisparityUpsamplerImpl::forward(const torch::Tensor& hidden, const torch::Tensor& disparity,

@@ -1,6 +1,7 @@
 #include "mlg_stereo/network/initial_disparity.hpp"
 
 #include "mlg_stereo/network/context_upsample.hpp"
+#include "mlg_stereo/network/doubling_deconv2d.hpp"
 
 namespace F = torch::nn::functional;
 
@@ -66,11 +67,11 @@ InitialDisparityUpsamplerImpl::InitialDisparityUpsamplerImpl(const ModelConfig& 
 }
 
 torch::Tensor InitialDisparityUpsamplerImpl::weights(const torch::Tensor& left_quarter, const torch::Tensor& stem2x) {
-  auto x = in_leaky(spx_2_up->forward(spx_4->forward(left_quarter)));  // B x 32 x H2 x W2
+  auto x = in_leaky(apply_transposed_conv2d(spx_2_up, spx_4->forward(left_quarter)));  // B x 32 x H2 x W2
   TORCH_CHECK(x.sizes() == stem2x.sizes(), "InitialDisparityUpsampler: stem2x ", stem2x.sizes(),
               " does not match the upsampled features ", x.sizes());
   x = in_leaky(spx_2_conv->forward(torch::cat({x, stem2x}, 1)));  // B x 64 x H2 x W2
-  return torch::softmax(spx->forward(x), 1);                        // B x 9 x H x W
+  return torch::softmax(apply_transposed_conv2d(spx, x), 1);                        // B x 9 x H x W
 }
 
 torch::Tensor InitialDisparityUpsamplerImpl::forward(const torch::Tensor& d0, const torch::Tensor& left_quarter,

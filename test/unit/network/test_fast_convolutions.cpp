@@ -4,6 +4,7 @@
 
 #include "mlg_stereo/network/basic_conv3d.hpp"
 #include "mlg_stereo/network/disparity_head.hpp"
+#include "mlg_stereo/network/doubling_deconv2d.hpp"
 #include "mlg_stereo/network/linear_layer.hpp"
 
 namespace {
@@ -72,6 +73,27 @@ TEST(BasicConv3d, InferenceConv3dEqualsTorchConv3d) {
   auto y = mlg_stereo::fast_conv3d(x, wg, {}, 1, 0);
   EXPECT_TRUE(y.requires_grad());
   EXPECT_TRUE(torch::allclose(y, torch::conv3d(x, wg), 1e-5, 1e-5));
+}
+
+TEST(DoublingDeconv2d, EqualsConvTranspose2dWithGradients) {
+  torch::manual_seed(15);
+  auto x = torch::randn({2, 3, 5, 7}, torch::kFloat64).requires_grad_();
+  auto w = torch::randn({3, 4, 4, 4}, torch::kFloat64).requires_grad_();
+  auto b = torch::randn({4}, torch::kFloat64).requires_grad_();
+  auto truth = torch::conv_transpose2d(x, w, b, 2, 1);
+  auto ours = mlg_stereo::doubling_transposed_conv2d(x, w, b);
+  ASSERT_EQ(ours.sizes(), truth.sizes());  // 2 x 4 x 10 x 14
+  EXPECT_TRUE(torch::allclose(ours, truth, 1e-12, 1e-12));
+  auto weights = torch::randn(truth.sizes(), torch::kFloat64);
+  auto g_truth = torch::autograd::grad({(truth * weights).sum()}, {x, w, b});
+  auto g_ours = torch::autograd::grad({(ours * weights).sum()}, {x, w, b});
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(torch::allclose(g_ours[i], g_truth[i], 1e-12, 1e-12)) << i;
+  // Through a module: a k4 s2 p1 layer takes this route, another keeps libtorch's.
+  torch::nn::ConvTranspose2d doubling(torch::nn::ConvTranspose2dOptions(3, 4, 4).stride(2).padding(1));
+  torch::nn::ConvTranspose2d other(torch::nn::ConvTranspose2dOptions(3, 4, 2).stride(2).bias(false));
+  auto xf = torch::randn({1, 3, 6, 5});
+  EXPECT_TRUE(torch::allclose(mlg_stereo::apply_transposed_conv2d(doubling, xf), doubling->forward(xf), 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(mlg_stereo::apply_transposed_conv2d(other, xf), other->forward(xf), 0, 0));
 }
 
 TEST(BasicConv3d, TransposedModuleUsesItsRegisteredWeight) {
