@@ -81,6 +81,12 @@ torch::Tensor shared_query_attention(const torch::Tensor& q, const torch::Tensor
 #if TORCH_VERSION_MAJOR >= 2
   return multi_head_attention(q.unsqueeze(0).expand({k.size(0), -1, -1}), k, v, heads);  // fused kernels
 #else
+  const auto n = k.size(0), l = q.size(0), t = k.size(1);
+  auto qs = q.view({1, l, heads, -1}).expand({n, l, heads, q.size(1) / heads}).transpose(1, 2);  // N x h x L x d
+  auto ks = k.view({n, t, heads, -1}).transpose(1, 2), vs = v.view({n, t, heads, -1}).transpose(1, 2);
+  if (fused_cpu_attention_applies(qs, ks, vs)) {  // q is read once per item through its zero stride
+    return fused_cpu_attention(qs, ks, vs).transpose(1, 2).reshape({n, l, v.size(2)});
+  }
   return shared_query_attention_in_blocks(q, k, v, heads);
 #endif
 }

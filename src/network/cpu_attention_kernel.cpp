@@ -54,17 +54,17 @@ MLG_AVX2 inline float horizontal_max(__m256 x) {
   return _mm_cvtss_f32(_mm_max_ss(s, _mm_shuffle_ps(s, s, 1)));
 }
 
-// One item's queries [rows x D] against keys kt and values vt stored transposed ([D x lk8], zero padded
-// from lk to lk8), into out [rows x D]. logits: lk8 floats of scratch.
+// One item's queries (rows of D floats, q_stride apart) against keys kt and values vt stored transposed
+// ([D x lk8], zero padded from lk to lk8), into rows of out (out_stride apart). logits: lk8 floats of scratch.
 template <int D>
-MLG_AVX2 void attend_rows(const float* q, int64_t rows, const float* kt, const float* vt, int64_t lk, int64_t lk8,
-                          float scale, float* logits, float* out) {
+MLG_AVX2 void attend_rows(const float* q, int64_t q_stride, int64_t rows, const float* kt, const float* vt, int64_t lk,
+                          int64_t lk8, float scale, float* logits, float* out, int64_t out_stride) {
   const __m256 minus_inf = _mm256_set1_ps(-std::numeric_limits<float>::infinity());
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   const __m256 tail_valid = _mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int>(lk - (lk8 - kLanes))), lane));
   for (int64_t i = 0; i < rows; ++i) {
     __m256 qs[D];
-    for (int c = 0; c < D; ++c) qs[c] = _mm256_set1_ps(q[i * D + c] * scale);
+    for (int c = 0; c < D; ++c) qs[c] = _mm256_set1_ps(q[i * q_stride + c] * scale);
     __m256 running_max = minus_inf;
     for (int64_t j = 0; j < lk8; j += kLanes) {
       __m256 acc = _mm256_setzero_ps();
@@ -83,7 +83,7 @@ MLG_AVX2 void attend_rows(const float* q, int64_t rows, const float* kt, const f
       for (int c = 0; c < D; ++c) acc[c] = _mm256_fmadd_ps(p, _mm256_loadu_ps(vt + c * lk8 + j), acc[c]);
     }
     const float inverse = 1.0f / horizontal_sum(sum);
-    for (int c = 0; c < D; ++c) out[i * D + c] = horizontal_sum(acc[c]) * inverse;
+    for (int c = 0; c < D; ++c) out[i * out_stride + c] = horizontal_sum(acc[c]) * inverse;
   }
 }
 
@@ -93,32 +93,46 @@ bool cpu_has_avx2_fma() {
 }
 #endif  // MLG_ATTENTION_AVX2
 
-// [lk x d] rows -> [d x lk8] columns, zero padded.
-void transpose_padded(const float* x, int64_t lk, int64_t d, int64_t lk8, float* out) {
+// One (item, head) of an N x H x L x d tensor whose last dimension is contiguous.
+struct HeadLayout {
+  const float* data;
+  int64_t item_stride, head_stride, row_stride;
+  const float* at(int64_t item, int64_t head) const { return data + item * item_stride + head * head_stride; }
+};
+
+HeadLayout layout_of(const torch::Tensor& t) {
+  return {t.data_ptr<float>(), t.stride(0), t.stride(1), t.stride(2)};
+}
+
+// lk rows of d floats, row_stride apart -> [d x lk8] columns, zero padded.
+void transpose_padded(const float* x, int64_t row_stride, int64_t lk, int64_t d, int64_t lk8, float* out) {
   std::fill(out, out + d * lk8, 0.0f);
   for (int64_t j = 0; j < lk; ++j) {
-    for (int64_t c = 0; c < d; ++c) out[c * lk8 + j] = x[j * d + c];
+    for (int64_t c = 0; c < d; ++c) out[c * lk8 + j] = x[j * row_stride + c];
   }
 }
 
+// out: N x Lq x H x D contiguous, so that the caller's merge of the heads is a view.
 template <int D>
-void run_fused(const float* q, const float* k, const float* v, int64_t items, int64_t lq, int64_t lk, float* out) {
+void run_fused(const HeadLayout& q, const HeadLayout& k, const HeadLayout& v, int64_t items, int64_t heads,
+               int64_t lq, int64_t lk, float* out) {
 #if MLG_ATTENTION_AVX2
   const int64_t lk8 = round_up(lk, kLanes), blocks = (lq + kQueriesPerTask - 1) / kQueriesPerTask;
   const float scale = 1.0f / std::sqrt(static_cast<float>(D));
-  at::parallel_for(0, items * blocks, 1, [&](int64_t begin, int64_t end) {
+  at::parallel_for(0, items * heads * blocks, 1, [&](int64_t begin, int64_t end) {
     std::vector<float> kt(D * lk8), vt(D * lk8), logits(lk8);
-    int64_t loaded = -1;  // the item whose keys are in kt/vt
+    int64_t loaded = -1;  // the (item, head) whose keys are in kt/vt
     for (int64_t task = begin; task < end; ++task) {
-      const int64_t item = task / blocks, first = (task % blocks) * kQueriesPerTask;
-      if (item != loaded) {
-        transpose_padded(k + item * lk * D, lk, D, lk8, kt.data());
-        transpose_padded(v + item * lk * D, lk, D, lk8, vt.data());
-        loaded = item;
+      const int64_t pair = task / blocks, item = pair / heads, head = pair % heads;
+      const int64_t first = (task % blocks) * kQueriesPerTask, rows = std::min(kQueriesPerTask, lq - first);
+      if (pair != loaded) {
+        transpose_padded(k.at(item, head), k.row_stride, lk, D, lk8, kt.data());
+        transpose_padded(v.at(item, head), v.row_stride, lk, D, lk8, vt.data());
+        loaded = pair;
       }
-      const int64_t rows = std::min(kQueriesPerTask, lq - first);
-      const int64_t offset = (item * lq + first) * D;
-      attend_rows<D>(q + offset, rows, kt.data(), vt.data(), lk, lk8, scale, logits.data(), out + offset);
+      float* o = out + ((item * lq + first) * heads + head) * D;
+      attend_rows<D>(q.at(item, head) + first * q.row_stride, q.row_stride, rows, kt.data(), vt.data(), lk, lk8,
+                     scale, logits.data(), o, heads * D);
     }
   });
 #endif
@@ -128,13 +142,14 @@ void run_fused(const float* q, const float* k, const float* v, int64_t items, in
 
 bool fused_cpu_attention_applies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
 #if MLG_ATTENTION_AVX2
-  if (q.dim() < 2 || k.dim() != q.dim() || v.dim() != q.dim()) return false;
+  if (q.dim() != 4 || k.dim() != 4 || v.dim() != 4) return false;
   const auto d = q.size(-1);
   const bool width_ok = (d == 8 || d == 16 || d == 32) && k.size(-1) == d && v.size(-1) == d;
+  const bool shapes_ok = k.size(0) == q.size(0) && v.sizes() == k.sizes() && k.size(1) == q.size(1) && k.size(2) > 0;
   const bool no_grad = !(q.requires_grad() || k.requires_grad() || v.requires_grad());
   const bool cpu_float = q.device().is_cpu() && q.scalar_type() == torch::kFloat &&
                          k.scalar_type() == torch::kFloat && v.scalar_type() == torch::kFloat;
-  return width_ok && no_grad && cpu_float && k.size(-2) > 0 && cpu_has_avx2_fma();
+  return width_ok && shapes_ok && no_grad && cpu_float && cpu_has_avx2_fma();
 #else
   return false;
 #endif
@@ -143,18 +158,19 @@ bool fused_cpu_attention_applies(const torch::Tensor& q, const torch::Tensor& k,
 torch::Tensor fused_cpu_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
   TORCH_CHECK(fused_cpu_attention_applies(q, k, v), "fused_cpu_attention: unsupported tensors ", q.sizes(), " ",
               k.sizes(), " ", v.sizes());
-  const int64_t d = q.size(-1), lq = q.size(-2), lk = k.size(-2);
-  const auto qc = q.contiguous(), kc = k.contiguous(), vc = v.contiguous();
-  const int64_t items = lq == 0 ? 0 : qc.numel() / (lq * d);
-  TORCH_CHECK(kc.numel() == items * lk * d && vc.numel() == items * lk * d,
-              "fused_cpu_attention: q, k and v must share their leading dimensions");
-  auto out = torch::empty(q.sizes(), qc.options());
-  const float *qp = qc.data_ptr<float>(), *kp = kc.data_ptr<float>(), *vp = vc.data_ptr<float>();
-  float* op = out.data_ptr<float>();
-  if (d == 8) run_fused<8>(qp, kp, vp, items, lq, lk, op);
-  if (d == 16) run_fused<16>(qp, kp, vp, items, lq, lk, op);
-  if (d == 32) run_fused<32>(qp, kp, vp, items, lq, lk, op);
-  return out;
+  const int64_t n = q.size(0), heads = q.size(1), lq = q.size(2), lk = k.size(2), d = q.size(3);
+  // Rows must be contiguous; anything else about the layout is read through strides.
+  const auto rows = [](const torch::Tensor& t) { return t.stride(3) == 1 ? t : t.contiguous(); };
+  const auto qc = rows(q), kc = rows(k), vc = rows(v);
+  auto out = torch::empty({n, lq, heads, d}, q.options());
+  if (n * heads * lq > 0) {
+    float* op = out.data_ptr<float>();
+    const auto ql = layout_of(qc), kl = layout_of(kc), vl = layout_of(vc);
+    if (d == 8) run_fused<8>(ql, kl, vl, n, heads, lq, lk, op);
+    if (d == 16) run_fused<16>(ql, kl, vl, n, heads, lq, lk, op);
+    if (d == 32) run_fused<32>(ql, kl, vl, n, heads, lq, lk, op);
+  }
+  return out.transpose(1, 2);  // N x H x Lq x d
 }
 
 }  // namespace mlg_stereo

@@ -9,12 +9,14 @@
 
 namespace mlg_stereo {
 
-// True when fused_cpu_attention can run these tensors: float32 on the CPU, no gradient wanted, head widths
-// of q/k and v equal and 8, 16 or 32, and a CPU with AVX2 and FMA.
+// True when fused_cpu_attention can run these tensors: N x H x L x d, float32 on the CPU, no gradient wanted,
+// head widths of q, k and v equal and 8, 16 or 32, and a CPU with AVX2 and FMA.
 bool fused_cpu_attention_applies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
 
-// q: ... x Lq x d, k: ... x Lk x d, v: ... x Lk x d (same leading dims) -> ... x Lq x d, contiguous.
-// Equal to softmax(q kᵀ / √d) v within float rounding (the exponential has a relative error below 2e-7).
+// q: N x H x Lq x d, k, v: N x H x Lk x d -> N x H x Lq x d, equal to softmax(q kᵀ / √d) v within float
+// rounding (the exponential's relative error is below 2e-7). Inputs are read through their strides (heads
+// split by a transpose, q broadcast over N with stride 0: no copies); the result is a transposed view of
+// N x Lq x H x d memory, so merging the heads afterwards is free.
 torch::Tensor fused_cpu_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
 
 }  // namespace mlg_stereo

@@ -74,7 +74,7 @@ TEST(AttentionOps, SharedQueriesMatchExpandedQueriesWithGradients) {
 // every supported head width; in float64 truth, compared in float32.
 TEST(AttentionOps, FusedCpuKernelMatchesTheFormula) {
   torch::InferenceMode inference;
-  auto probe = torch::zeros({1, 1, 8});
+  auto probe = torch::zeros({1, 1, 1, 8});
   if (!mlg_stereo::fused_cpu_attention_applies(probe, probe, probe)) {
     GTEST_SKIP() << "this CPU or build has no AVX2/FMA: the fused kernel is not used here";
   }
@@ -92,10 +92,21 @@ TEST(AttentionOps, FusedCpuKernelMatchesTheFormula) {
       }
     }
   }
-  // Non-contiguous inputs (heads split by a transpose, as multi_head_attention passes them) give the same.
+  // Layouts read through strides: heads split by a transpose (as multi_head_attention passes them), a query
+  // broadcast over the items (stride 0, as the latent cross-attention), a column-major last dimension (copied).
   auto q = torch::randn({2, 40, 4, 8}).transpose(1, 2), k = torch::randn({2, 30, 4, 8}).transpose(1, 2);
   auto v = torch::randn({2, 30, 4, 8}).transpose(1, 2);
-  EXPECT_TRUE(torch::allclose(mlg_stereo::fused_cpu_attention(q, k, v), attention_in_blocks(q, k, v), 1e-5, 1e-5));
+  auto out = mlg_stereo::fused_cpu_attention(q, k, v);
+  EXPECT_TRUE(torch::allclose(out, attention_in_blocks(q, k, v), 1e-5, 1e-5));
+  EXPECT_TRUE(out.transpose(1, 2).is_contiguous()) << "merging the heads must be a view";
+  auto shared = torch::randn({1, 4, 40, 8}).expand({2, 4, 40, 8});
+  EXPECT_TRUE(torch::allclose(mlg_stereo::fused_cpu_attention(shared, k, v), attention_in_blocks(shared, k, v), 1e-5, 1e-5));
+  auto column = torch::randn({2, 4, 8, 30}).transpose(2, 3);
+  EXPECT_TRUE(torch::allclose(mlg_stereo::fused_cpu_attention(q, column, v), attention_in_blocks(q, column, v), 1e-5, 1e-5));
+  // The latent cross-attention's entry point takes the kernel under inference and equals its blocked form.
+  auto lq = torch::randn({4, 32}), lk = torch::randn({50, 20, 32}), lv = torch::randn({50, 20, 32});
+  EXPECT_TRUE(torch::allclose(mlg_stereo::shared_query_attention(lq, lk, lv, 4),
+                              mlg_stereo::shared_query_attention_in_blocks(lq, lk, lv, 4), 1e-5, 1e-5));
 }
 
 TEST(AttentionOps, FusedCpuKernelLeavesTrainingAndOtherShapesToTheUnfusedPath) {
