@@ -43,14 +43,40 @@ GapcPatchEmbeddingImpl::GapcPatchEmbeddingImpl(const ModelConfig& config)
 }
 
 torch::Tensor GapcPatchEmbeddingImpl::forward(const torch::Tensor& sequences) {
-  const auto n = sequences.size(0);
-  const auto pad = (patch_stride - sequences.size(2) % patch_stride) % patch_stride;
-  auto x = proj->forward(pad > 0 ? F::pad(sequences, F::PadFuncOptions({0, pad})) : sequences);  // N x Ce x T
+  return forward_columns(sequences.permute({1, 2, 0}));
+}
+
+// The 1-D convolutions along disparity run as 2-D convolutions of one image whose columns are the pixels
+// (kernel 6 x 1, stride 2 x 1), in channels-last memory: oneDNN runs that faster than a batch of 16384 short
+// sequences of 8 channels, and the last LayerNorm then reads its channels contiguously (16384 pixels of
+// the tiny model: 112 -> 71 ms).
+torch::Tensor GapcPatchEmbeddingImpl::forward_columns(const torch::Tensor& columns) {
+  const auto n = columns.size(2);
+  const auto pad = (patch_stride - columns.size(1) % patch_stride) % patch_stride;
+  auto x = columns.unsqueeze(0);  // 1 x G x Z x n
+  if (pad > 0) x = F::pad(x, F::PadFuncOptions({0, 0, 0, pad}));
+  x = apply_as_columns(proj, x.contiguous(at::MemoryFormat::ChannelsLast), {2, 1}, {2, 0});  // 1 x Ce x T x n
   // Token t covers disparities [s_p t, s_p (t+1)): encode its centre.
-  auto centre = torch::arange(x.size(2), x.options()) * static_cast<double>(patch_stride) + patch_stride / 2.0;
-  auto pe = sine_encoding_1d(centre, embed_dim).t().unsqueeze(0).expand({n, embed_dim, x.size(2)});
-  x = ffn_coord->forward(torch::cat({x, pe}, 1));  // N x 2Ce x T
-  return norm->forward(x.transpose(1, 2));          // N x T x 2Ce
+  const auto tokens = x.size(2);
+  auto centre = torch::arange(tokens, x.options()) * static_cast<double>(patch_stride) + patch_stride / 2.0;
+  auto pe = sine_encoding_1d(centre, embed_dim).t().view({1, embed_dim, tokens, 1}).expand({1, embed_dim, tokens, n});
+  x = torch::cat({x, pe}, 1).contiguous(at::MemoryFormat::ChannelsLast);
+  x = apply_as_columns(ffn_coord, x, {1, 1}, {0, 0});  // 1 x 2Ce x T x n
+  return norm->forward(x.permute({0, 3, 2, 1})).squeeze(0);                   // n x T x 2Ce
+}
+
+// Runs a Sequential of Conv1d and ReLU along the rows of a 1 x C x Z x n image, each Conv1d as a k x 1 conv2d.
+torch::Tensor GapcPatchEmbeddingImpl::apply_as_columns(const torch::nn::Sequential& layers, torch::Tensor x,
+                                                       std::vector<int64_t> stride, std::vector<int64_t> padding) {
+  for (const auto& layer : layers->children()) {
+    if (const auto* conv = layer->as<torch::nn::Conv1dImpl>()) {
+      x = torch::conv2d(x, conv->weight.unsqueeze(-1), conv->bias, stride, padding);
+    } else {
+      TORCH_CHECK(layer->as<torch::nn::ReLUImpl>() != nullptr, "GapcPatchEmbedding: unexpected layer ", layer->name());
+      x = torch::relu(x);
+    }
+  }
+  return x;
 }
 
 }  // namespace mlg_stereo

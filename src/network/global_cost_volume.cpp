@@ -19,8 +19,8 @@ torch::Tensor GlobalCostVolumeImpl::compress(const torch::Tensor& gapc, int64_t 
   for (int64_t i = 0; i < b; ++i) {
     auto rows = gapc[i].reshape({g, z, pixels});  // a view: within one batch element pixels have stride 1
     for (int64_t start = 0; start < pixels; start += chunk_pixels) {
-      auto sequences = rows.narrow(2, start, std::min(chunk_pixels, pixels - start)).permute({2, 0, 1});  // n x G x Z
-      parts.push_back(latent_encoder->forward(patch_embedding->forward(sequences.contiguous())));         // n x L x C
+      auto columns = rows.narrow(2, start, std::min(chunk_pixels, pixels - start));        // G x Z x n
+      parts.push_back(latent_encoder->forward(patch_embedding->forward_columns(columns)));  // n x L x C
     }
   }
   return torch::cat(parts, 0);

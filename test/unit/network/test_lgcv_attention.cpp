@@ -215,6 +215,23 @@ TEST(LgcvAttention, PatchEmbeddingShapesAndPadding) {
   EXPECT_LT(max_diff(tokens[2][1], m->norm->forward(ffn0)), kPeTolerance);
 }
 
+// The columns formulation (2-D convolutions over the GAPC's own layout) against the plain one: Conv1d per
+// sequence, the sine encoding concatenated, FFN_coord as Conv1d, LayerNorm over channels.
+TEST(LgcvAttention, PatchEmbeddingColumnsEqualPlainConv1d) {
+  torch::NoGradGuard guard;
+  auto m = prepared<mlg_stereo::GapcPatchEmbedding>(small_config(), 27);
+  auto x = torch::randn({5, 2, 21}, torch::kFloat64);  // 21 disparities: padded to 24
+  auto seq = torch::cat({x, torch::zeros({5, 2, 3}, torch::kFloat64)}, 2);
+  auto conv = m->proj->forward(seq);  // 5 x Ce x T
+  const auto t = conv.size(2), ce = conv.size(1);
+  auto pe = torch::stack({pe1d_tensor(4.0, ce), pe1d_tensor(12.0, ce), pe1d_tensor(20.0, ce)}, 1);  // Ce x T
+  ASSERT_EQ(t, 3);
+  auto ffn = m->ffn_coord->forward(torch::cat({conv, pe.unsqueeze(0).expand({5, ce, t})}, 1));
+  auto truth = m->norm->forward(ffn.transpose(1, 2));
+  EXPECT_LT(max_diff(m->forward(x), truth), kPeTolerance);
+  EXPECT_LT(max_diff(m->forward_columns(x.permute({1, 2, 0})), truth), kPeTolerance);
+}
+
 TEST(LgcvAttention, PatchEmbeddingStrideFromTheConfig) {
   torch::NoGradGuard guard;
   auto c = small_config();
