@@ -15,9 +15,9 @@ torch::Tensor one_channel_conv3x3(const torch::Tensor& x, const torch::Tensor& w
   return out;
 }
 
-DisparityHeadImpl::DisparityHeadImpl(int64_t input_dim) {
-  conv1_ = register_module("conv1", nn::Conv2d(nn::Conv2dOptions(input_dim, kHiddenChannels, 3).padding(1)));
-  conv2_ = register_module("conv2", nn::Conv2d(nn::Conv2dOptions(kHiddenChannels, 1, 3).padding(1)));
+DisparityHeadImpl::DisparityHeadImpl(int64_t input_dim, int64_t hidden_channels) {
+  conv1_ = register_module("conv1", nn::Conv2d(nn::Conv2dOptions(input_dim, hidden_channels, 3).padding(1)));
+  conv2_ = register_module("conv2", nn::Conv2d(nn::Conv2dOptions(hidden_channels, 1, 3).padding(1)));
 }
 
 torch::Tensor DisparityHeadImpl::forward(const torch::Tensor& hidden) {

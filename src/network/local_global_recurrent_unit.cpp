@@ -28,7 +28,7 @@ LocalGlobalRecurrentUnitImpl::LocalGlobalRecurrentUnitImpl(const ModelConfig& co
   const int64_t extra = config.gru_context_bias ? 0 : ch;
   guidance_ = register_module("guidance", GlobalGuidance(config));
   motion_encoder_ = register_module("motion_encoder", MotionEncoder(config));
-  gru04_ = register_module("gru04", SelectiveConvGru(ch, MotionEncoderImpl::kOutputChannels + ch + extra));
+  gru04_ = register_module("gru04", SelectiveConvGru(ch, config.motion_dim + ch + extra));
   gru08_ = register_module("gru08", SelectiveConvGru(ch, 2 * ch + extra));
   gru16_ = register_module("gru16", SelectiveConvGru(ch, ch + extra));
   if (config.gru_context_bias) {
@@ -39,7 +39,7 @@ LocalGlobalRecurrentUnitImpl::LocalGlobalRecurrentUnitImpl(const ModelConfig& co
   }
   cam_ = register_module("cam", ChannelAttentionEnhancement(ch));
   sam_ = register_module("sam", SpatialAttentionExtractor());
-  disparity_head_ = register_module("disparity_head", DisparityHead(ch));
+  disparity_head_ = register_module("disparity_head", DisparityHead(ch, config.head_dim));
   upsampler_ = register_module("upsampler", DisparityUpsampler(ch));
 }
 

@@ -81,6 +81,9 @@ void for_each_int_field(ModelConfig& c, F&& f) {
   f("query_dim", c.query_dim);
   f("radius", c.radius);
   f("levels", c.levels);
+  f("motion_dim", c.motion_dim);
+  f("motion_branch_dim", c.motion_branch_dim);
+  f("head_dim", c.head_dim);
   f("trainable_last_blocks", c.trainable_last_blocks);
   f("max_disparity_train", c.max_disparity_train);
 }
@@ -125,6 +128,8 @@ void ModelConfig::validate() const {
   require(gsa_ratio > 0 && 8 % gsa_ratio == 0, "gsa_ratio", "must divide 8");
   require(mlp_ratio > 0 && num_bab > 0, "mlp_ratio/num_bab", "must be positive");
   require(radius > 0 && levels > 0 && levels <= 3, "radius/levels", "radius > 0, 1 <= levels <= 3");
+  require(motion_dim >= 2 && motion_branch_dim > 0 && head_dim > 0, "motion_dim/motion_branch_dim/head_dim",
+          "motion_dim >= 2 (features + the disparity), the others positive");
   require(hidden_dim % 16 == 0, "hidden_dim", "must be a multiple of 16 (channel attention reduction)");
   require(trainable_last_blocks >= 0 && trainable_last_blocks <= v.depth, "trainable_last_blocks", "must be in [0, vit.depth]");
   require(max_disparity_train > 0 && max_disparity_train % 32 == 0, "max_disparity_train", "must be a positive multiple of 32");
@@ -165,7 +170,7 @@ std::vector<std::string> share_directories() {
   return dirs;
 }
 
-std::vector<std::string> builtin_config_names() { return {"tiny", "vits", "vitb", "vitl", "vitg"}; }
+std::vector<std::string> builtin_config_names() { return {"tiny", "tiny_fast", "vits", "vitb", "vitl", "vitg"}; }
 
 ModelConfig load_builtin_config(const std::string& name) {
   std::string tried;

@@ -9,9 +9,8 @@ namespace mlg_stereo {
 
 class DisparityHeadImpl : public torch::nn::Module {
  public:
-  static constexpr int64_t kHiddenChannels = 256;  // IGEV DispHead
-
-  explicit DisparityHeadImpl(int64_t input_dim);
+  // hidden_channels: IGEV's DispHead has 256 (ModelConfig::head_dim).
+  DisparityHeadImpl(int64_t input_dim, int64_t hidden_channels);
   // hidden: B x Ch x H4 x W4 -> delta d: B x 1 x H4 x W4 (1/4-scale px).
   torch::Tensor forward(const torch::Tensor& hidden);
 

@@ -54,6 +54,10 @@ struct ModelConfig {
   int64_t radius = 4;
   int64_t levels = 2;
   bool gru_context_bias = true;  // paper's c_z, c_r, c_h biases; false = Selective-IGEV's concatenation
+  // IGEV's fixed widths, free here so a lighter CPU model can narrow them (files without them get these).
+  int64_t motion_dim = 128;        // motion encoder output: motion_dim - 1 features + the disparity
+  int64_t motion_branch_dim = 64;  // its correlation and disparity paths
+  int64_t head_dim = 256;          // disparity head's hidden width
   // Training
   int64_t trainable_last_blocks = 3;  // ceil(depth / 4)
   int64_t max_disparity_train = 192;
@@ -64,7 +68,7 @@ struct ModelConfig {
   void validate() const;
 };
 
-// The names shipped in config/models/ (vits, vitb, vitl, vitg, tiny).
+// The names shipped in config/models/ (vits, vitb, vitl, vitg, tiny, tiny_fast).
 std::vector<std::string> builtin_config_names();
 // Reads config/models/NAME.json from the share directories. Throws naming the file or the name.
 ModelConfig load_builtin_config(const std::string& name);

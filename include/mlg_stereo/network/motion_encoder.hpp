@@ -12,13 +12,12 @@ namespace mlg_stereo {
 
 class MotionEncoderImpl : public torch::nn::Module {
  public:
-  static constexpr int64_t kBranchChannels = 64;   // IGEV: width of the correlation and disparity paths
-  static constexpr int64_t kOutputChannels = 128;  // IGEV: 127 features + the disparity itself
-
+  // Widths: config.motion_branch_dim for the correlation and disparity paths (IGEV: 64), config.motion_dim
+  // out (IGEV: 128 = 127 features + the disparity itself).
   explicit MotionEncoderImpl(const ModelConfig& config);
 
   // guidance E: B x Cq x H x W, lookup L: B x lookup_channels x H x W, disparity: B x 1 x H x W
-  // -> B x kOutputChannels x H x W, the last channel being the disparity.
+  // -> B x motion_dim x H x W, the last channel being the disparity.
   torch::Tensor forward(const torch::Tensor& guidance, const torch::Tensor& lookup, const torch::Tensor& disparity);
 
  private:

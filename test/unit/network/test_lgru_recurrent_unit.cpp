@@ -100,6 +100,39 @@ TEST(LgruRecurrentUnit, ParameterCountMatchesEstimate) {
   EXPECT_EQ(parameter_count(*LocalGlobalRecurrentUnit(ModelConfig{})), 5952011);
 }
 
+// The motion encoder and head widths are configuration fields: narrowing them removes exactly the
+// parameters that the formulas of its convolutions (and of gru04's wider input) give.
+TEST(LgruRecurrentUnit, NarrowMotionEncoderAndHeadRemoveTheirParameters) {
+  ModelConfig wide, narrow;
+  narrow.motion_dim = 64;
+  narrow.motion_branch_dim = 32;
+  narrow.head_dim = 64;
+  const int64_t ch = wide.hidden_dim, correlation_in = wide.query_dim + wide.lookup_channels();
+  auto motion = [&](int64_t m, int64_t w) {
+    return (correlation_in * w + w) + (w * w * 9 + w) + (49 * w + w) + (w * w * 9 + w) + (2 * w * (m - 1) * 9 + (m - 1));
+  };
+  auto head = [&](int64_t c) { return (ch * c * 9 + c) + (c * 9 + 1); };
+  auto gru04 = [&](int64_t m) {  // small (1x1) and large (3x3) ConvGRU, three gates each, input m + ch
+    const int64_t in = ch + m + ch;
+    return 3 * (in * ch * 1 + ch) + 3 * (in * ch * 9 + ch);
+  };
+  const int64_t expected = (motion(128, 64) - motion(64, 32)) + (head(256) - head(64)) + (gru04(128) - gru04(64));
+  EXPECT_EQ(parameter_count(*LocalGlobalRecurrentUnit(wide)) - parameter_count(*LocalGlobalRecurrentUnit(narrow)),
+            expected);
+  // And it runs: one iteration of the narrow unit at a small size.
+  torch::manual_seed(9);
+  LocalGlobalRecurrentUnit lgru(narrow);
+  lgru->eval();
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> context;
+  for (int64_t s : {1, 2, 4}) context.push_back(torch::randn({1, 2 * ch, 16 / s, 24 / s}));
+  auto state = lgru->prepare(context, torch::randn({16 * 24, narrow.latent_tokens, narrow.latent_dim}));
+  auto lookup = torch::randn({1, narrow.lookup_channels(), 16, 24});
+  auto d = lgru->iterate_with_lookup(state, lookup, torch::rand({1, 1, 16, 24}) * 8);
+  EXPECT_EQ(d.sizes(), (std::vector<int64_t>{1, 1, 16, 24}));
+  EXPECT_TRUE(torch::isfinite(d).all().item<bool>());
+}
+
 TEST(LgruRecurrentUnit, CheckpointKeys) {
   LocalGlobalRecurrentUnit lgru(ModelConfig{});
   std::set<std::string> prefixes;

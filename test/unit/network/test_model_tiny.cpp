@@ -165,5 +165,10 @@ TEST(ModelConfigs, ConfigJsonRoundTrip) {
   EXPECT_THROW(load_builtin_config("nonexistent"), std::runtime_error);
   EXPECT_THROW(model_config_from_json("{\"groups\": 7}", "bad"), std::runtime_error);  // 7 does not divide 128
   EXPECT_THROW(model_config_from_json("{\"patch_stride\": 6}", "bad"), std::runtime_error);  // not a power of two
-  EXPECT_EQ(model_config_from_json("{}", "files before patch_stride").patch_stride, 8);
+  const auto old = model_config_from_json("{}", "files before patch_stride and the LGRU widths");
+  EXPECT_EQ(old.patch_stride, 8);
+  EXPECT_EQ(old.motion_dim, 128);
+  EXPECT_EQ(old.motion_branch_dim, 64);
+  EXPECT_EQ(old.head_dim, 256);
+  EXPECT_THROW(model_config_from_json("{\"motion_dim\": 1}", "bad"), std::runtime_error);  // no room for features
 }
