@@ -1,8 +1,6 @@
 #include "mlg_stereo/network/basic_conv3d.hpp"
 
-#include <vector>
-
-namespace F = torch::nn::functional;
+#include "mlg_stereo/network/doubling_transposed_conv.hpp"
 
 namespace mlg_stereo {
 
@@ -14,28 +12,6 @@ torch::Tensor fast_conv3d(const torch::Tensor& x, const torch::Tensor& weight, c
   }
   return at::mkldnn_convolution(x.contiguous(), weight.contiguous(), bias, {padding, padding, padding},
                                 {stride, stride, stride}, {1, 1, 1}, 1);
-}
-
-torch::Tensor doubling_transposed_conv3d(const torch::Tensor& x, const torch::Tensor& weight) {
-  TORCH_CHECK(x.dim() == 5 && weight.dim() == 5 && weight.size(2) == 4 && weight.size(3) == 4 && weight.size(4) == 4,
-              "doubling_transposed_conv3d: expects N x C x D x H x W and a 4x4x4 kernel");
-  const auto n = x.size(0), d = x.size(2), h = x.size(3), w = x.size(4), out = weight.size(1);
-  // Output 2m + p takes inputs m - 1 + p and m + p through kernel taps 3 - p and 1 - p.
-  const auto taps = [&](int64_t p) { return torch::tensor({3 - p, 1 - p}, x.options().dtype(torch::kLong)); };
-  const auto padded = F::pad(x, F::PadFuncOptions({1, 1, 1, 1, 1, 1}));
-  const auto kernel = weight.transpose(0, 1);  // Cout x Cin x 4 x 4 x 4
-  std::vector<torch::Tensor> parities;
-  for (int64_t a = 0; a < 2; ++a) {
-    for (int64_t b = 0; b < 2; ++b) {
-      for (int64_t c = 0; c < 2; ++c) {
-        auto k = kernel.index_select(2, taps(a)).index_select(3, taps(b)).index_select(4, taps(c));
-        auto window = padded.narrow(2, a, d + 1).narrow(3, b, h + 1).narrow(4, c, w + 1);
-        parities.push_back(fast_conv3d(window, k));  // N x Cout x D x H x W
-      }
-    }
-  }
-  auto y = torch::stack(parities, 2).view({n, out, 2, 2, 2, d, h, w});
-  return y.permute({0, 1, 5, 2, 6, 3, 7, 4}).reshape({n, out, 2 * d, 2 * h, 2 * w});
 }
 
 BasicConv3dImpl::BasicConv3dImpl(const BasicConv3dOptions& o) {
@@ -58,7 +34,7 @@ torch::Tensor BasicConv3dImpl::forward(const torch::Tensor& x) {
   if (conv) {
     y = fast_conv3d(x, conv->weight, {}, stride_, padding_);
   } else if (x.is_cpu() && doubling_) {
-    y = doubling_transposed_conv3d(x, deconv->weight);
+    y = doubling_transposed_conv(x, deconv->weight);
   } else {
     y = deconv->forward(x);
   }

@@ -1,7 +1,7 @@
 #include "mlg_stereo/network/initial_disparity.hpp"
 
 #include "mlg_stereo/network/context_upsample.hpp"
-#include "mlg_stereo/network/doubling_deconv2d.hpp"
+#include "mlg_stereo/network/doubling_transposed_conv.hpp"
 
 namespace F = torch::nn::functional;
 

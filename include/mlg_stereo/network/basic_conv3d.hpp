@@ -23,16 +23,10 @@ class BasicConv3dImpl : public torch::nn::Module {
   torch::nn::BatchNorm3d bn{nullptr};            // null without norm_and_activation
 
  private:
-  bool doubling_ = false;  // a k4 s2 p1 transposed convolution: doubling_transposed_conv3d on the CPU
+  bool doubling_ = false;  // a k4 s2 p1 transposed convolution: doubling_transposed_conv on the CPU
   int64_t stride_ = 1, padding_ = 1;
 };
 TORCH_MODULE(BasicConv3d);
-
-// conv_transpose3d(x, weight, stride 2, padding 1) for a 4x4x4 kernel (weight Cin x Cout x 4 x 4 x 4), as
-// eight 2x2x2 convolutions, one per output parity, interleaved. libtorch 1.13 runs transposed 3-D
-// convolutions on the CPU through slow_conv_transpose3d: 203 ms against 35 ms this way for the hourglass's
-// last up-sampling at 640x480 (16 -> 8 channels, 24 x 60 x 80 in).
-torch::Tensor doubling_transposed_conv3d(const torch::Tensor& x, const torch::Tensor& weight);
 
 // torch::conv3d (cubic stride and padding, no dilation or groups). For CPU inference in float32 it calls
 // oneDNN directly: libtorch 1.13 sends small volumes (batch 1, N C D H <= 20480, kernels <= 3) to its

@@ -4,7 +4,7 @@
 
 #include "mlg_stereo/network/basic_conv3d.hpp"
 #include "mlg_stereo/network/disparity_head.hpp"
-#include "mlg_stereo/network/doubling_deconv2d.hpp"
+#include "mlg_stereo/network/doubling_transposed_conv.hpp"
 #include "mlg_stereo/network/linear_layer.hpp"
 
 namespace {
@@ -44,7 +44,7 @@ TEST(BasicConv3d, DoublingTransposedConvEqualsConvTranspose3d) {
   auto x = torch::randn({2, 3, 3, 5, 7}, torch::kFloat64).requires_grad_();
   auto w = torch::randn({3, 4, 4, 4, 4}, torch::kFloat64).requires_grad_();
   auto truth = torch::conv_transpose3d(x, w, {}, 2, 1);
-  auto ours = mlg_stereo::doubling_transposed_conv3d(x, w);
+  auto ours = mlg_stereo::doubling_transposed_conv(x, w);
   ASSERT_EQ(ours.sizes(), truth.sizes());  // 2 x 4 x 6 x 10 x 14
   EXPECT_TRUE(torch::allclose(ours, truth, 1e-12, 1e-12));
   auto weights = torch::randn(truth.sizes(), torch::kFloat64);
@@ -81,7 +81,7 @@ TEST(DoublingDeconv2d, EqualsConvTranspose2dWithGradients) {
   auto w = torch::randn({3, 4, 4, 4}, torch::kFloat64).requires_grad_();
   auto b = torch::randn({4}, torch::kFloat64).requires_grad_();
   auto truth = torch::conv_transpose2d(x, w, b, 2, 1);
-  auto ours = mlg_stereo::doubling_transposed_conv2d(x, w, b);
+  auto ours = mlg_stereo::doubling_transposed_conv(x, w, b);
   ASSERT_EQ(ours.sizes(), truth.sizes());  // 2 x 4 x 10 x 14
   EXPECT_TRUE(torch::allclose(ours, truth, 1e-12, 1e-12));
   auto weights = torch::randn(truth.sizes(), torch::kFloat64);

@@ -1,0 +1,22 @@
+// Transposed convolutions with kernel 4, stride 2, padding 1 (they exactly double every spatial size: the
+// hourglass's up-sampling in 3-D, the disparity upsampler and the initial disparity's spx in 2-D) as one
+// 2 x ... x 2 convolution per output parity, interleaved. libtorch 1.13 runs transposed convolutions on the
+// CPU through slow_conv_transpose2d/3d: the hourglass's last 3-D one at 640x480 (16 -> 8 channels,
+// 24 x 60 x 80 in) took 203 ms against 35 ms this way; the upsampler's 2-D 64 -> 9 at 240 x 320 37.9 against
+// 24.8 ms, a 32 -> 32 one at 120 x 160 16.2 against 5.6 ms.
+#pragma once
+
+#include <torch/torch.h>
+
+namespace mlg_stereo {
+
+// conv_transpose{2,3}d(x, weight, bias, stride 2, padding 1) for N x C x H x W or N x C x D x H x W and a
+// kernel of 4 in every spatial dimension (weight Cin x Cout x 4 x 4 [x 4]). Gradients flow as usual.
+torch::Tensor doubling_transposed_conv(const torch::Tensor& x, const torch::Tensor& weight,
+                                       const torch::Tensor& bias = {});
+
+// layer->forward(x) (the holder is a shared pointer: passed by value), through doubling_transposed_conv on
+// the CPU when the layer is k4 s2 p1 (no groups, dilation or output padding).
+torch::Tensor apply_transposed_conv2d(torch::nn::ConvTranspose2d layer, const torch::Tensor& x);
+
+}  // namespace mlg_stereo
