@@ -2,11 +2,8 @@
 // end of the README's main job (launch/demo.launch snapshot:=DIR) and a way to look at one frame of a live
 // pipeline without rviz. Writes disparity.pfm (DisparityImage convention, NaN invalid), disparity_color.png,
 // depth.pfm (metres, NaN invalid) and cloud.ply (coloured, invalid points left out) into ~out_dir.
-#include <algorithm>
-#include <cmath>
 #include <filesystem>
 #include <string>
-#include <vector>
 
 #include <message_filters/subscriber.h>
 #include <message_filters/time_synchronizer.h>
@@ -24,20 +21,6 @@
 namespace ms = mlg_stereo::stereo_node;
 
 namespace {
-
-double median_of_finite(const cv::Mat& image, std::size_t* count) {
-  std::vector<float> values;
-  for (int y = 0; y < image.rows; ++y) {
-    const float* row = image.ptr<float>(y);
-    for (int x = 0; x < image.cols; ++x) {
-      if (std::isfinite(row[x])) values.push_back(row[x]);
-    }
-  }
-  *count = values.size();
-  if (values.empty()) return std::nan("");
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
-}
 
 class Snapshot {
  public:
@@ -80,8 +63,8 @@ class Snapshot {
     mlg_stereo::write_image(out("disparity_color.png"), mlg_stereo::colorize_disparity(shifted));
     mlg_stereo::write_pfm(out("depth.pfm"), depth);
     const std::size_t n_points = mlg_stereo::write_ply(out("cloud.ply"), points, bgr);
-    std::size_t n_depth = 0;
-    const double median = median_of_finite(depth, &n_depth);
+    const auto n_depth = static_cast<std::size_t>(cv::countNonZero(depth == depth));  // NaN != NaN
+    const double median = mlg_stereo::robust_max(depth, 0.5);                          // the finite values' median
     ROS_INFO("depth_snapshot: frame %u.%09u (%ux%u, frame '%s') stored in %s: disparity.pfm, disparity_color.png, "
              "depth.pfm, cloud.ply (%zu points); valid depth %.1f %%, median depth %.3f m",
              depth_msg.header.stamp.sec, depth_msg.header.stamp.nsec, depth_msg.width, depth_msg.height,
