@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "mlg_stereo/network/cpu_volume_kernels.hpp"
+
 namespace mlg_stereo {
 namespace {
 
@@ -34,6 +36,7 @@ CorrelationVolumes correlation_volumes(const torch::Tensor& left, const torch::T
               " and right ", right.sizes(), " must be equal B x C x H x W");
   TORCH_CHECK(groups > 0 && left.size(1) % groups == 0, "correlation_volumes: ", left.size(1),
               " channels are not divisible into ", groups, " groups");
+  if (rows_per_block <= 0 && cpu_volume_kernels_apply({left, right})) return direct_correlation_volumes(left, right, groups);
   const auto b = left.size(0), h = left.size(2), w = left.size(3);
   const double channels_per_group = static_cast<double>(left.size(1) / groups);
   if (rows_per_block <= 0) rows_per_block = std::max<int64_t>(1, kBlockElements / (b * groups * w * w));

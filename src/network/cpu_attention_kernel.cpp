@@ -7,9 +7,10 @@
 #include <limits>
 #include <vector>
 
-#if defined(__x86_64__) && defined(__GNUC__)
+#include "mlg_stereo/network/cpu_features.hpp"
+
+#if MLG_AVX2_KERNELS
 #include <immintrin.h>
-#define MLG_ATTENTION_AVX2 1
 #endif
 
 namespace mlg_stereo {
@@ -20,8 +21,7 @@ constexpr int64_t kQueriesPerTask = 64;  // a task: one item's block of queries
 
 int64_t round_up(int64_t n, int64_t m) { return (n + m - 1) / m * m; }
 
-#if MLG_ATTENTION_AVX2
-#define MLG_AVX2 __attribute__((target("avx2,fma")))
+#if MLG_AVX2_KERNELS
 
 // exp(x) for x <= 0: 2^n * p(r), x = n ln2 + r, |r| <= ln2 / 2, p the degree-6 Taylor polynomial (relative
 // error < 2e-7). Inputs below -87 give about 1.6e-38 instead of underflowing.
@@ -87,11 +87,7 @@ MLG_AVX2 void attend_rows(const float* q, int64_t q_stride, int64_t rows, const 
   }
 }
 
-bool cpu_has_avx2_fma() {
-  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return has;
-}
-#endif  // MLG_ATTENTION_AVX2
+#endif  // MLG_AVX2_KERNELS
 
 // One (item, head) of an N x H x L x d tensor whose last dimension is contiguous.
 struct HeadLayout {
@@ -116,7 +112,7 @@ void transpose_padded(const float* x, int64_t row_stride, int64_t lk, int64_t d,
 template <int D>
 void run_fused(const HeadLayout& q, const HeadLayout& k, const HeadLayout& v, int64_t items, int64_t heads,
                int64_t lq, int64_t lk, float* out) {
-#if MLG_ATTENTION_AVX2
+#if MLG_AVX2_KERNELS
   const int64_t lk8 = round_up(lk, kLanes), blocks = (lq + kQueriesPerTask - 1) / kQueriesPerTask;
   const float scale = 1.0f / std::sqrt(static_cast<float>(D));
   at::parallel_for(0, items * heads * blocks, 1, [&](int64_t begin, int64_t end) {
@@ -141,7 +137,7 @@ void run_fused(const HeadLayout& q, const HeadLayout& k, const HeadLayout& v, in
 }  // namespace
 
 bool fused_cpu_attention_applies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
-#if MLG_ATTENTION_AVX2
+#if MLG_AVX2_KERNELS
   if (q.dim() != 4 || k.dim() != 4 || v.dim() != 4) return false;
   const auto d = q.size(-1);
   const bool width_ok = (d == 8 || d == 16 || d == 32) && k.size(-1) == d && v.size(-1) == d;

@@ -1,6 +1,7 @@
 #include "mlg_stereo/network/initial_disparity.hpp"
 
 #include "mlg_stereo/network/context_upsample.hpp"
+#include "mlg_stereo/network/cpu_volume_kernels.hpp"
 #include "mlg_stereo/network/doubling_transposed_conv.hpp"
 
 namespace F = torch::nn::functional;
@@ -31,11 +32,11 @@ InitialDisparityImpl::InitialDisparityImpl(const ModelConfig& config) {
 }
 
 torch::Tensor InitialDisparityImpl::forward(const torch::Tensor& gev) {
-  return soft_argmin(classifier->forward(gev).squeeze(1));  // B x D4 x H4 x W4 -> B x 1 x H4 x W4
+  return soft_argmin(one_channel_conv3d(gev, classifier->weight).squeeze(1));  // B x D4 x H4 x W4 -> B x 1 x H4 x W4
 }
 
 std::pair<torch::Tensor, torch::Tensor> InitialDisparityImpl::forward_with_probability(const torch::Tensor& gev) {
-  auto prob = torch::softmax(classifier->forward(gev).squeeze(1), 1);  // B x D4 x H4 x W4
+  auto prob = torch::softmax(one_channel_conv3d(gev, classifier->weight).squeeze(1), 1);  // B x D4 x H4 x W4
   auto bins = torch::arange(prob.size(1), prob.options()).view({1, -1, 1, 1});
   return {(prob * bins).sum(1, /*keepdim=*/true), prob};
 }

@@ -15,7 +15,8 @@ struct CorrelationVolumes {
 };
 
 // left, right: B x C x H x W with C divisible by groups. Both volumes come from one batched matmul per block
-// of rows (APC is the group sum before the mean); rows_per_block = 0 picks a block of about 16M elements.
+// of rows (APC is the group sum before the mean); rows_per_block = 0 picks a block of about 16M elements, or,
+// for inference on an AVX2 CPU, direct_correlation_volumes (cpu_volume_kernels.hpp, the same values).
 CorrelationVolumes correlation_volumes(const torch::Tensor& left, const torch::Tensor& right, int64_t groups,
                                        int64_t rows_per_block = 0);
 

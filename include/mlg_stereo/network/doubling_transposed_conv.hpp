@@ -10,6 +10,9 @@
 
 namespace mlg_stereo {
 
+// 2-D layers with fewer output channels than this run as one 3x3 convolution and a pixel shuffle.
+constexpr int64_t kShuffledBelowOutputChannels = 16;
+
 // conv_transpose{2,3}d(x, weight, bias, stride 2, padding 1) for N x C x H x W or N x C x D x H x W and a
 // kernel of 4 in every spatial dimension (weight Cin x Cout x 4 x 4 [x 4]). Gradients flow as usual.
 torch::Tensor doubling_transposed_conv(const torch::Tensor& x, const torch::Tensor& weight,

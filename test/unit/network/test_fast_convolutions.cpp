@@ -1,8 +1,9 @@
-// Faster forms of two convolutions (the hourglass's transposed 3-D convolution, the disparity head's
-// one-channel output) and of Linear on many rows against libtorch's own, values and gradients.
+// Faster forms of convolutions (the transposed 2-D and 3-D ones, the disparity head's and the initial
+// disparity's one-channel outputs) and of Linear on many rows against libtorch's own, values and gradients.
 #include <gtest/gtest.h>
 
 #include "mlg_stereo/network/basic_conv3d.hpp"
+#include "mlg_stereo/network/cpu_volume_kernels.hpp"
 #include "mlg_stereo/network/disparity_head.hpp"
 #include "mlg_stereo/network/doubling_transposed_conv.hpp"
 #include "mlg_stereo/network/linear_layer.hpp"
@@ -77,17 +78,22 @@ TEST(BasicConv3d, InferenceConv3dEqualsTorchConv3d) {
 
 TEST(DoublingDeconv2d, EqualsConvTranspose2dWithGradients) {
   torch::manual_seed(15);
-  auto x = torch::randn({2, 3, 5, 7}, torch::kFloat64).requires_grad_();
-  auto w = torch::randn({3, 4, 4, 4}, torch::kFloat64).requires_grad_();
-  auto b = torch::randn({4}, torch::kFloat64).requires_grad_();
-  auto truth = torch::conv_transpose2d(x, w, b, 2, 1);
-  auto ours = mlg_stereo::doubling_transposed_conv(x, w, b);
-  ASSERT_EQ(ours.sizes(), truth.sizes());  // 2 x 4 x 10 x 14
-  EXPECT_TRUE(torch::allclose(ours, truth, 1e-12, 1e-12));
-  auto weights = torch::randn(truth.sizes(), torch::kFloat64);
-  auto g_truth = torch::autograd::grad({(truth * weights).sum()}, {x, w, b});
-  auto g_ours = torch::autograd::grad({(ours * weights).sum()}, {x, w, b});
-  for (int i = 0; i < 3; ++i) EXPECT_TRUE(torch::allclose(g_ours[i], g_truth[i], 1e-12, 1e-12)) << i;
+  // Below kShuffledBelowOutputChannels one 3x3 convolution and a pixel shuffle, from it on four parity ones.
+  for (int64_t out_channels : {int64_t{4}, mlg_stereo::kShuffledBelowOutputChannels}) {
+    auto x = torch::randn({2, 3, 5, 7}, torch::kFloat64).requires_grad_();
+    auto w = torch::randn({3, out_channels, 4, 4}, torch::kFloat64).requires_grad_();
+    auto b = torch::randn({out_channels}, torch::kFloat64).requires_grad_();
+    auto truth = torch::conv_transpose2d(x, w, b, 2, 1);
+    auto ours = mlg_stereo::doubling_transposed_conv(x, w, b);
+    ASSERT_EQ(ours.sizes(), truth.sizes());  // 2 x Cout x 10 x 14
+    EXPECT_TRUE(torch::allclose(ours, truth, 1e-12, 1e-12)) << out_channels;
+    auto weights = torch::randn(truth.sizes(), torch::kFloat64);
+    auto g_truth = torch::autograd::grad({(truth * weights).sum()}, {x, w, b});
+    auto g_ours = torch::autograd::grad({(ours * weights).sum()}, {x, w, b});
+    for (int i = 0; i < 3; ++i) EXPECT_TRUE(torch::allclose(g_ours[i], g_truth[i], 1e-12, 1e-12)) << out_channels << " " << i;
+    auto unbiased = mlg_stereo::doubling_transposed_conv(x, w);
+    EXPECT_TRUE(torch::allclose(unbiased, torch::conv_transpose2d(x, w, {}, 2, 1), 1e-12, 1e-12)) << out_channels;
+  }
   // Through a module: a k4 s2 p1 layer takes this route, another keeps libtorch's.
   torch::nn::ConvTranspose2d doubling(torch::nn::ConvTranspose2dOptions(3, 4, 4).stride(2).padding(1));
   torch::nn::ConvTranspose2d other(torch::nn::ConvTranspose2dOptions(3, 4, 2).stride(2).bias(false));
@@ -109,6 +115,30 @@ TEST(BasicConv3d, TransposedModuleUsesItsRegisteredWeight) {
   mlg_stereo::BasicConv3d m(o);
   auto x = torch::randn({1, 4, 2, 3, 4});
   EXPECT_TRUE(torch::allclose(m->forward(x), torch::conv_transpose3d(x, m->deconv->weight, {}, 2, 1), 1e-5, 1e-5));
+}
+
+TEST(InitialDisparity, OneChannelConv3dKernelEqualsConv3d) {
+  torch::manual_seed(16);
+  // Widths for 32-column chunks (40), 8-column chunks (17) and the all-scalar path (5); depth and height edges.
+  for (int64_t width : {40, 17, 5}) {
+    auto x = torch::randn({2, 3, 4, 5, width});
+    auto w = torch::randn({1, 3, 3, 3, 3}).requires_grad_();  // a parameter keeps its flag in inference
+    const auto truth = torch::conv3d(x, w, {}, 1, 1).detach();
+    {
+      torch::InferenceMode inference;
+      if (!mlg_stereo::cpu_volume_kernels_apply({x, w})) GTEST_SKIP() << "this CPU has no AVX2/FMA";
+      const auto ours = mlg_stereo::one_channel_conv3d(x, w);
+      ASSERT_EQ(ours.sizes(), truth.sizes());
+      EXPECT_TRUE(torch::allclose(ours, truth, 1e-4, 1e-5)) << "width " << width << ": "
+                                                            << (ours - truth).abs().max().item<float>();
+    }
+    // With gradients wanted: libtorch's convolution, and the gradient reaches the kernel.
+    EXPECT_FALSE(mlg_stereo::cpu_volume_kernels_apply({x, w}));
+    const auto trained = mlg_stereo::one_channel_conv3d(x, w);
+    EXPECT_TRUE(trained.requires_grad());
+    EXPECT_TRUE(torch::allclose(trained.detach(), truth, 1e-5, 1e-6));
+  }
+  EXPECT_THROW(mlg_stereo::one_channel_conv3d(torch::zeros({1, 3, 4, 4, 4}), torch::zeros({2, 3, 3, 3, 3})), c10::Error);
 }
 
 TEST(DisparityHead, OneChannelConvEqualsConv2d) {

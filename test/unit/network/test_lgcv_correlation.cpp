@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "mlg_stereo/network/correlation.hpp"
+#include "mlg_stereo/network/cpu_volume_kernels.hpp"
 
 namespace {
 
@@ -94,6 +95,34 @@ TEST(LgcvCorrelation, FloatInputsMatchDouble) {
   EXPECT_EQ(s.group_all_pairs.scalar_type(), torch::kFloat32);
   EXPECT_TRUE(torch::allclose(s.group_all_pairs.to(torch::kFloat64), d.group_all_pairs, 1e-5, 1e-5));
   EXPECT_TRUE(torch::allclose(s.all_pairs.to(torch::kFloat64), d.all_pairs, 1e-5, 1e-4));
+}
+
+TEST(LgcvCorrelation, DirectInferenceKernelMatchesLoops) {
+  const auto f = random_features(2, 16, 3, 21);  // 21 columns: vector chunks of 8 and a scalar tail per shift
+  const auto left = f.left.to(torch::kFloat32), right = f.right.to(torch::kFloat32);
+  torch::InferenceMode inference;
+  if (!mlg_stereo::cpu_volume_kernels_apply({left, right})) GTEST_SKIP() << "this CPU has no AVX2/FMA";
+  const auto expected_group = loop_group_correlation(f, 4);
+  const auto expected_pairs = loop_all_pairs(f);
+  for (const auto& v : {mlg_stereo::direct_correlation_volumes(left, right, 4), correlation_volumes(left, right, 4)}) {
+    ASSERT_EQ(v.group_all_pairs.sizes(), expected_group.sizes());
+    ASSERT_EQ(v.all_pairs.sizes(), expected_pairs.sizes());
+    EXPECT_TRUE(torch::allclose(v.group_all_pairs.to(torch::kFloat64), expected_group, 1e-5, 1e-5));
+    EXPECT_TRUE(torch::allclose(v.all_pairs.to(torch::kFloat64), expected_pairs, 1e-5, 1e-4));
+  }
+  // Strided inputs (a channel slice) are read as their values.
+  const auto wide = torch::cat({left, right}, 1);
+  const auto sliced = mlg_stereo::direct_correlation_volumes(wide.narrow(1, 0, 16), wide.narrow(1, 16, 16), 4);
+  EXPECT_TRUE(torch::allclose(sliced.group_all_pairs.to(torch::kFloat64), expected_group, 1e-5, 1e-5));
+}
+
+TEST(LgcvCorrelation, DirectKernelLeavesTrainingToTheBlockedPath) {
+  const auto f = random_features(1, 8, 2, 12);
+  const auto left = f.left.to(torch::kFloat32).requires_grad_(), right = f.right.to(torch::kFloat32);
+  EXPECT_FALSE(mlg_stereo::cpu_volume_kernels_apply({left, right}));
+  const auto v = correlation_volumes(left, right, 2);
+  EXPECT_TRUE(v.group_all_pairs.requires_grad());  // gradients reach the features
+  EXPECT_FALSE(mlg_stereo::cpu_volume_kernels_apply({f.left, f.right}));  // float64
 }
 
 TEST(LgcvCorrelation, RejectsIndivisibleGroups) {

@@ -1,0 +1,18 @@
+// What the hand-vectorised CPU inference kernels (attention, volumes) need from the compiler and the CPU:
+// GCC or Clang on x86-64 compile them with AVX2 and FMA per function, and they run only where the CPU has
+// both, so the library itself still runs on any x86-64 (or other) CPU through libtorch's ops.
+#pragma once
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define MLG_AVX2_KERNELS 1
+#define MLG_AVX2 __attribute__((target("avx2,fma")))
+#else
+#define MLG_AVX2_KERNELS 0
+#endif
+
+namespace mlg_stereo {
+
+// True when this CPU runs AVX2 and FMA instructions and the kernels were compiled (checked once).
+bool cpu_has_avx2_fma();
+
+}  // namespace mlg_stereo
