@@ -23,8 +23,11 @@ class ConvGruImpl : public torch::nn::Module {
   ConvGruImpl(int64_t hidden_dim, int64_t input_dim, int64_t kernel);
   // h: B x Ch x H x W, x: B x |x| x H x W -> B x Ch x H x W.
   torch::Tensor forward(const torch::Tensor& h, const torch::Tensor& x, const GruContextBias& bias);
+  // The same values with the convolutions split into h and x columns (what forward runs without grad mode).
+  torch::Tensor forward_split(const torch::Tensor& h, const torch::Tensor& x, const GruContextBias& bias);
 
  private:
+  int64_t padding_;  // kernel / 2: "same" size
   torch::nn::Conv2d convz_{nullptr};
   torch::nn::Conv2d convr_{nullptr};
   torch::nn::Conv2d convq_{nullptr};

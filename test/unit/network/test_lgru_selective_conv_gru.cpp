@@ -1,5 +1,5 @@
 // The selective ConvGRU against the paper's equations (architecture.md 5.2 step 6), with convolutions
-// written as explicit loops over tiny tensors.
+// written as explicit loops over tiny tensors; both forms (split for inference, concatenated for training).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -76,16 +76,19 @@ void check_against_formula(bool with_bias) {
     cr = bias.r[0].to(torch::kDouble);
     ch = bias.h[0].to(torch::kDouble);
   }
-  torch::Tensor out;
+  torch::Tensor inference;  // without grad mode: the split convolutions (ConvGruImpl::forward_split)
   {
     torch::NoGradGuard no_grad;
-    out = gru(h, x, attention, bias);
+    inference = gru(h, x, attention, bias);
   }
+  const auto training = gru(h, x, attention, bias);  // with gradients: [h; x] concatenated
+  EXPECT_TRUE(training.requires_grad());
   auto hd = h[0].to(torch::kDouble), xd = x[0].to(torch::kDouble), a = attention[0].to(torch::kDouble);
   auto small = branch_reference(p, "small_gru.", hd, xd, cz, cr, ch);
   auto large = branch_reference(p, "large_gru.", hd, xd, cz, cr, ch);
   auto expected = a * small + (1 - a) * large;
-  EXPECT_LT((out[0].to(torch::kDouble) - expected).abs().max().item<double>(), 1e-5);
+  EXPECT_LT((inference[0].to(torch::kDouble) - expected).abs().max().item<double>(), 1e-5);
+  EXPECT_LT((training[0].detach().to(torch::kDouble) - expected).abs().max().item<double>(), 1e-5);
   EXPECT_EQ(p.at("small_gru.convz.weight").size(2), 1);
   EXPECT_EQ(p.at("large_gru.convq.weight").size(2), 3);
 }
