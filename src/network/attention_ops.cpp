@@ -52,6 +52,7 @@ torch::Tensor scaled_dot_product(const torch::Tensor& q, const torch::Tensor& k,
   return at::scaled_dot_product_attention(q, k, v);
 #else
   if (fused_cpu_attention_applies(q, k, v)) return fused_cpu_attention(q, k, v);  // inference on x86-64
+  if (single_query_cpu_attention_applies(q, k, v)) return single_query_cpu_attention(q, k, v);  // inference
   if (q.size(-2) == 1 && k.size(-2) <= 64) return single_query_attention(q, k, v);
   return attention_in_blocks(q, k, v);
 #endif

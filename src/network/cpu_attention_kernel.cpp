@@ -169,4 +169,49 @@ torch::Tensor fused_cpu_attention(const torch::Tensor& q, const torch::Tensor& k
   return out.transpose(1, 2);  // N x H x Lq x d
 }
 
+bool single_query_cpu_attention_applies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
+  if (q.dim() != 4 || k.dim() != 4 || v.dim() != 4 || q.size(2) != 1) return false;
+  const bool shapes_ok = k.size(0) == q.size(0) && v.size(0) == q.size(0) && k.size(1) == q.size(1) &&
+                         v.size(1) == q.size(1) && k.size(3) == q.size(3) && v.size(2) == k.size(2) &&
+                         k.size(2) >= 1 && k.size(2) <= kSingleQueryMaxKeys;
+  const bool no_grad = !(q.requires_grad() || k.requires_grad() || v.requires_grad());
+  const bool cpu_float = q.device().is_cpu() && q.scalar_type() == torch::kFloat &&
+                         k.scalar_type() == torch::kFloat && v.scalar_type() == torch::kFloat;
+  return shapes_ok && no_grad && cpu_float;
+}
+
+torch::Tensor single_query_cpu_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
+  TORCH_CHECK(single_query_cpu_attention_applies(q, k, v), "single_query_cpu_attention: unsupported tensors ",
+              q.sizes(), " ", k.sizes(), " ", v.sizes());
+  const auto rows = [](const torch::Tensor& t) { return t.stride(3) == 1 ? t : t.contiguous(); };
+  const auto qc = rows(q), kc = rows(k), vc = rows(v);
+  const int64_t n = q.size(0), heads = q.size(1), lk = k.size(2), d = q.size(3), dv = v.size(3);
+  auto out = torch::zeros({n, 1, heads, dv}, q.options());
+  const auto ql = layout_of(qc), kl = layout_of(kc), vl = layout_of(vc);
+  const float scale = 1.0f / std::sqrt(static_cast<float>(d));
+  float* op = out.data_ptr<float>();
+  at::parallel_for(0, n * heads, 1024, [&](int64_t begin, int64_t end) {
+    float weights[kSingleQueryMaxKeys];
+    for (int64_t i = begin; i < end; ++i) {  // i = (item, head)
+      const int64_t item = i / heads, head = i % heads;
+      const float *qp = ql.at(item, head), *kp = kl.at(item, head), *vp = vl.at(item, head);
+      float max = -std::numeric_limits<float>::infinity();
+      for (int64_t j = 0; j < lk; ++j) {
+        float s = 0.0f;
+        for (int64_t c = 0; c < d; ++c) s += qp[c] * kp[j * kl.row_stride + c];
+        weights[j] = s * scale;
+        max = std::max(max, weights[j]);
+      }
+      float sum = 0.0f;
+      for (int64_t j = 0; j < lk; ++j) sum += (weights[j] = std::exp(weights[j] - max));
+      float* o = op + i * dv;  // N x 1 x H x dv: row (item, head)
+      for (int64_t j = 0; j < lk; ++j) {
+        const float w = weights[j] / sum;
+        for (int64_t c = 0; c < dv; ++c) o[c] += w * vp[j * vl.row_stride + c];
+      }
+    }
+  });
+  return out.transpose(1, 2);  // N x H x 1 x dv
+}
+
 }  // namespace mlg_stereo

@@ -69,14 +69,26 @@ torch::Tensor doubling_transposed_conv(const torch::Tensor& x, const torch::Tens
   return torch::stack(parities, 2).view(shape).permute(order).reshape(doubled);
 }
 
+torch::Tensor patch_transposed_conv2d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+  TORCH_CHECK(x.dim() == 4 && weight.dim() == 4 && weight.size(0) == x.size(1) && weight.size(2) == weight.size(3),
+              "patch_transposed_conv2d: expects N x C x H x W and a square C x Cout x s x s kernel; got ", x.sizes(),
+              " and ", weight.sizes());
+  const auto cin = weight.size(0), cout = weight.size(1), s = weight.size(2);
+  const auto kernel = weight.permute({1, 2, 3, 0}).reshape({cout * s * s, cin, 1, 1});  // channel (cout, a, b)
+  const auto bias_each = bias.defined() ? bias.repeat_interleave(s * s) : torch::Tensor();
+  return F::pixel_shuffle(torch::conv2d(x, kernel, bias_each), s);  // N x Cout s² x H x W -> N x Cout x sH x sW
+}
+
 torch::Tensor apply_transposed_conv2d(torch::nn::ConvTranspose2d layer, const torch::Tensor& x) {
   const auto& o = layer->options;
   const auto* padding = c10::get_if<torch::ExpandingArray<2>>(&o.padding());
-  const bool doubling = (*o.kernel_size())[0] == 4 && (*o.kernel_size())[1] == 4 && (*o.stride())[0] == 2 &&
-                        (*o.stride())[1] == 2 && padding != nullptr && (**padding)[0] == 1 && (**padding)[1] == 1 &&
-                        (*o.output_padding())[0] == 0 && (*o.output_padding())[1] == 0 && o.groups() == 1 &&
-                        (*o.dilation())[0] == 1 && (*o.dilation())[1] == 1;
-  if (doubling && x.is_cpu()) return doubling_transposed_conv(x, layer->weight, layer->bias);
+  const auto k = *o.kernel_size(), s = *o.stride();
+  const bool plain = (*o.output_padding())[0] == 0 && (*o.output_padding())[1] == 0 && o.groups() == 1 &&
+                     (*o.dilation())[0] == 1 && (*o.dilation())[1] == 1 && padding != nullptr && x.is_cpu();
+  const bool doubling = k[0] == 4 && k[1] == 4 && s[0] == 2 && s[1] == 2 && (**padding)[0] == 1 && (**padding)[1] == 1;
+  const bool patches = k[0] == s[0] && k[1] == s[1] && k[0] == k[1] && (**padding)[0] == 0 && (**padding)[1] == 0;
+  if (plain && doubling) return doubling_transposed_conv(x, layer->weight, layer->bias);
+  if (plain && patches) return patch_transposed_conv2d(x, layer->weight, layer->bias);
   return layer->forward(x);
 }
 

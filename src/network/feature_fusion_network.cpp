@@ -1,5 +1,7 @@
 #include "mlg_stereo/network/feature_fusion_network.hpp"
 
+#include "mlg_stereo/network/doubling_transposed_conv.hpp"
+
 namespace nn = torch::nn;
 
 namespace mlg_stereo {
@@ -17,6 +19,19 @@ nn::Sequential branch(int64_t vit_dim, int64_t df, int ups) {
   for (int i = 0; i < ups; ++i) s->push_back(up(df));
   if (ups < 0) s->push_back(nn::Conv2d(nn::Conv2dOptions(df, df, 3).stride(2).padding(1)));
   return s;
+}
+
+// branch(...)->forward(x), with its transposed convolutions through apply_transposed_conv2d (libtorch 1.13
+// runs them through slow_conv_transpose2d on the CPU).
+torch::Tensor forward_branch(nn::Sequential branch, torch::Tensor x) {
+  for (auto& module : *branch) {
+    if (auto deconv = std::dynamic_pointer_cast<nn::ConvTranspose2dImpl>(module.ptr())) {
+      x = apply_transposed_conv2d(nn::ConvTranspose2d(deconv), x);
+    } else {
+      x = module.forward(x);
+    }
+  }
+  return x;
 }
 
 }  // namespace
@@ -56,8 +71,8 @@ std::vector<torch::Tensor> FeatureFusionNetworkImpl::reassemble(const VitFeature
   const std::array<torch::Tensor, 4> patch{{f.window_middle, f.window_last, f.half_middle, f.half_last}};
   std::vector<torch::Tensor> merged;
   for (size_t i = 0; i < 4; ++i) {
-    auto a = patch_branch[i]->as<nn::SequentialImpl>()->forward(patch[i]);
-    auto b = global_branch[i]->as<nn::SequentialImpl>()->forward(f.full_image[i]);
+    auto a = forward_branch(nn::Sequential(patch_branch->ptr<nn::SequentialImpl>(i)), patch[i]);
+    auto b = forward_branch(nn::Sequential(global_branch->ptr<nn::SequentialImpl>(i)), f.full_image[i]);
     merged.push_back(merge[i]->as<nn::Conv2dImpl>()->forward(torch::cat({a, b}, 1)));  // B x Df x H/s x W/s
   }
   return merged;
@@ -69,7 +84,7 @@ std::vector<torch::Tensor> FeatureFusionNetworkImpl::forward(const VitFeatures& 
   auto y = rcu_b[3]->as<ResidualConvUnitImpl>()->forward(m[3]);
   out[3] = out_conv[3]->as<nn::Conv2dImpl>()->forward(y);
   for (int i = 2; i >= 0; --i) {
-    auto coarse = upsample[i]->as<nn::ConvTranspose2dImpl>()->forward(out[i + 1]);
+    auto coarse = apply_transposed_conv2d(nn::ConvTranspose2d(upsample->ptr<nn::ConvTranspose2dImpl>(i)), out[i + 1]);
     y = rcu_b[i]->as<ResidualConvUnitImpl>()->forward(coarse + rcu_a[i]->as<ResidualConvUnitImpl>()->forward(m[i]));
     out[i] = out_conv[i]->as<nn::Conv2dImpl>()->forward(y);
   }

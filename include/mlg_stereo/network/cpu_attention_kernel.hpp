@@ -19,4 +19,17 @@ bool fused_cpu_attention_applies(const torch::Tensor& q, const torch::Tensor& k,
 // N x Lq x H x d memory, so merging the heads afterwards is free.
 torch::Tensor fused_cpu_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
 
+// One query per item against at most this many keys (the LGRU's guidance: a query per pixel against its
+// GCV tokens, head width 4, where neither the fused kernel nor a matrix product fits): a plain loop per item
+// and head. At 640x480 (19200 pixels, 4 heads, 4 tokens) libtorch's elementwise products and reductions
+// took about 4.5 ms per LGRU iteration.
+constexpr int64_t kSingleQueryMaxKeys = 64;
+
+// True when single_query_cpu_attention can run these tensors: q N x H x 1 x d, k N x H x Lk x d,
+// v N x H x Lk x dv with 1 <= Lk <= kSingleQueryMaxKeys, float32 on the CPU, no gradient wanted.
+bool single_query_cpu_attention_applies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
+
+// softmax(q kᵀ / √d) v for the tensors above -> N x H x 1 x dv (a transposed view of N x 1 x H x dv memory).
+torch::Tensor single_query_cpu_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
+
 }  // namespace mlg_stereo

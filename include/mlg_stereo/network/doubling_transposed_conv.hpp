@@ -18,8 +18,16 @@ constexpr int64_t kShuffledBelowOutputChannels = 16;
 torch::Tensor doubling_transposed_conv(const torch::Tensor& x, const torch::Tensor& weight,
                                        const torch::Tensor& bias = {});
 
-// layer->forward(x) (the holder is a shared pointer: passed by value), through doubling_transposed_conv on
-// the CPU when the layer is k4 s2 p1 (no groups, dilation or output padding).
+// conv_transpose2d(x, weight, bias, stride s, padding 0) for a kernel of s x s (weight Cin x Cout x s x s):
+// the output patches do not overlap, so it is a 1x1 convolution to Cout s² channels and a pixel shuffle.
+// libtorch 1.13 runs it through slow_conv_transpose2d: the feature fusion's 48 -> 48, s = 2, on 2 x 60 x 80
+// took about 4.8 ms a call. Gradients flow as usual.
+torch::Tensor patch_transposed_conv2d(const torch::Tensor& x, const torch::Tensor& weight,
+                                      const torch::Tensor& bias = {});
+
+// layer->forward(x) (the holder is a shared pointer: passed by value), on the CPU through
+// doubling_transposed_conv when the layer is k4 s2 p1, or patch_transposed_conv2d when its square kernel
+// equals its stride and it has no padding (either: no groups, dilation or output padding).
 torch::Tensor apply_transposed_conv2d(torch::nn::ConvTranspose2d layer, const torch::Tensor& x);
 
 }  // namespace mlg_stereo

@@ -132,6 +132,31 @@ TEST(AttentionOps, SingleQueryPerItemMatchesTheFormula) {
   EXPECT_TRUE(torch::allclose(g[0], g_blocks[0], 1e-12, 1e-12));
 }
 
+TEST(AttentionOps, SingleQueryCpuKernelMatchesTheFormula) {
+  torch::manual_seed(7);
+  // Head widths 4 (the guidance's) and 5 with 4 and 9 keys; heads split from merged rows (strided).
+  for (auto [d, lk] : std::vector<std::pair<int64_t, int64_t>>{{4, 4}, {5, 9}}) {
+    auto merged_k = torch::randn({30, lk, 3 * d}), merged_v = torch::randn({30, lk, 3 * d});
+    auto q = torch::randn({30, 3, 1, d});
+    auto k = merged_k.view({30, lk, 3, d}).transpose(1, 2), v = merged_v.view({30, lk, 3, d}).transpose(1, 2);
+    torch::InferenceMode inference;
+    ASSERT_TRUE(mlg_stereo::single_query_cpu_attention_applies(q, k, v));
+    const auto out = mlg_stereo::single_query_cpu_attention(q, k, v);
+    ASSERT_EQ(out.sizes(), (std::vector<int64_t>{30, 3, 1, d}));
+    const auto truth = loop_attention(q.to(torch::kFloat64), k.to(torch::kFloat64), v.to(torch::kFloat64));
+    EXPECT_TRUE(torch::allclose(out.to(torch::kFloat64), truth, 1e-5, 1e-6)) << d << " " << lk;
+    EXPECT_TRUE(torch::allclose(mlg_stereo::scaled_dot_product(q, k, v).to(torch::kFloat64), truth, 1e-5, 1e-6));
+  }
+  // Not for training, more than one query, too many keys or double.
+  auto q = torch::randn({2, 1, 1, 4}), k = torch::randn({2, 1, 4, 4});
+  EXPECT_FALSE(mlg_stereo::single_query_cpu_attention_applies(q.clone().requires_grad_(), k, k));
+  EXPECT_FALSE(mlg_stereo::single_query_cpu_attention_applies(torch::randn({2, 1, 2, 4}), k, k));
+  auto many = torch::randn({2, 1, mlg_stereo::kSingleQueryMaxKeys + 1, 4});
+  EXPECT_FALSE(mlg_stereo::single_query_cpu_attention_applies(q, many, many));
+  EXPECT_FALSE(mlg_stereo::single_query_cpu_attention_applies(q.to(torch::kFloat64), k.to(torch::kFloat64),
+                                                              k.to(torch::kFloat64)));
+}
+
 TEST(AttentionOps, ConstantCacheMakesEachSizeOnce) {
   mlg_stereo::ConstantCache cache;
   int made = 0;

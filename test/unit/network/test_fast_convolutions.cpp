@@ -94,12 +94,34 @@ TEST(DoublingDeconv2d, EqualsConvTranspose2dWithGradients) {
     auto unbiased = mlg_stereo::doubling_transposed_conv(x, w);
     EXPECT_TRUE(torch::allclose(unbiased, torch::conv_transpose2d(x, w, {}, 2, 1), 1e-12, 1e-12)) << out_channels;
   }
-  // Through a module: a k4 s2 p1 layer takes this route, another keeps libtorch's.
+  // Through a module: k4 s2 p1 and kernel-equals-stride layers take the faster routes, another keeps libtorch's.
   torch::nn::ConvTranspose2d doubling(torch::nn::ConvTranspose2dOptions(3, 4, 4).stride(2).padding(1));
-  torch::nn::ConvTranspose2d other(torch::nn::ConvTranspose2dOptions(3, 4, 2).stride(2).bias(false));
+  torch::nn::ConvTranspose2d patches(torch::nn::ConvTranspose2dOptions(3, 4, 2).stride(2).bias(false));
+  torch::nn::ConvTranspose2d other(torch::nn::ConvTranspose2dOptions(3, 4, 3).stride(2).padding(1));
   auto xf = torch::randn({1, 3, 6, 5});
   EXPECT_TRUE(torch::allclose(mlg_stereo::apply_transposed_conv2d(doubling, xf), doubling->forward(xf), 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(mlg_stereo::apply_transposed_conv2d(patches, xf), patches->forward(xf), 1e-5, 1e-5));
   EXPECT_TRUE(torch::allclose(mlg_stereo::apply_transposed_conv2d(other, xf), other->forward(xf), 0, 0));
+}
+
+TEST(PatchDeconv2d, EqualsConvTranspose2dWithGradients) {
+  torch::manual_seed(17);
+  for (int64_t s : {2, 4}) {
+    auto x = torch::randn({2, 3, 4, 5}, torch::kFloat64).requires_grad_();
+    auto w = torch::randn({3, 5, s, s}, torch::kFloat64).requires_grad_();
+    auto b = torch::randn({5}, torch::kFloat64).requires_grad_();
+    auto truth = torch::conv_transpose2d(x, w, b, s);
+    auto ours = mlg_stereo::patch_transposed_conv2d(x, w, b);
+    ASSERT_EQ(ours.sizes(), truth.sizes());  // 2 x 5 x 4s x 5s
+    EXPECT_TRUE(torch::allclose(ours, truth, 1e-12, 1e-12)) << s;
+    auto weights = torch::randn(truth.sizes(), torch::kFloat64);
+    auto g_truth = torch::autograd::grad({(truth * weights).sum()}, {x, w, b});
+    auto g_ours = torch::autograd::grad({(ours * weights).sum()}, {x, w, b});
+    for (int i = 0; i < 3; ++i) EXPECT_TRUE(torch::allclose(g_ours[i], g_truth[i], 1e-12, 1e-12)) << s << " " << i;
+    EXPECT_TRUE(torch::allclose(mlg_stereo::patch_transposed_conv2d(x, w), torch::conv_transpose2d(x, w, {}, s), 1e-12,
+                                1e-12));
+  }
+  EXPECT_THROW(mlg_stereo::patch_transposed_conv2d(torch::zeros({1, 3, 2, 2}), torch::zeros({3, 2, 2, 3})), c10::Error);
 }
 
 TEST(BasicConv3d, TransposedModuleUsesItsRegisteredWeight) {
