@@ -1,0 +1,76 @@
+// The model files that ship in models/ against generated scenes they were not trained on (seeds the training
+// runs never drew): a model that lost its matching, or a file replaced by an untrained one, fails here.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "mlg_stereo/model/model_file.hpp"
+#include "mlg_stereo/training/metrics.hpp"
+#include "mlg_stereo/training/scene_generator.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+constexpr uint64_t kHeldOutSeed = 987654321;  // training used seeds 0 and 1
+constexpr int kScenes = 3;
+
+struct SceneScores {
+  double epe = 0, bad_3 = 0;  // means over the scenes; pixels visible in both views
+};
+
+// 320x160 scenes with disparities up to 40 px (the training scenes reached 48), 8 iterations at range 64.
+SceneScores score_on_generated_scenes(const std::string& path) {
+  auto loaded = load_model(path);
+  loaded.model->eval();
+  SceneGeneratorOptions options;
+  options.height = 160;
+  options.width = 320;
+  options.max_disparity = 40;
+  const SceneGenerator generator(options, kHeldOutSeed);
+  SceneScores scores;
+  torch::InferenceMode inference;
+  for (int i = 0; i < kScenes; ++i) {
+    const auto scene = generator.sample(static_cast<uint64_t>(i));
+    const auto out = loaded.model->forward(scene.left.unsqueeze(0), scene.right.unsqueeze(0), RunSettings{8, 64, false});
+    const auto m = compute_metrics(out.disparity[0], scene.disparity, scene.valid);
+    scores.epe += m.epe / kScenes;
+    scores.bad_3 += m.bad_3 / kScenes;
+  }
+  return scores;
+}
+
+std::string shipped(const std::string& name) { return std::string(MLG_SOURCE_DIR) + "/models/" + name; }
+
+TEST(ShippedModels, DefaultModelMatchesHeldOutScenes) {
+  const auto path = shipped("mlg_stereo_default.safetensors");
+  ASSERT_TRUE(std::filesystem::exists(path)) << path << " is part of the repository";
+  const auto s = score_on_generated_scenes(path);
+  std::cout << "[ shipped  ] default: EPE " << s.epe << " px, bad-3 " << s.bad_3 << " %\n";
+  EXPECT_LT(s.epe, 1.5);
+  EXPECT_LT(s.bad_3, 10.0);
+}
+
+TEST(ShippedModels, FastModelMatchesHeldOutScenes) {
+  const auto path = shipped("mlg_stereo_fast.safetensors");
+  ASSERT_TRUE(std::filesystem::exists(path)) << path << " is part of the repository";
+  const auto s = score_on_generated_scenes(path);
+  std::cout << "[ shipped  ] fast: EPE " << s.epe << " px, bad-3 " << s.bad_3 << " %\n";
+  EXPECT_LT(s.epe, 1.5);
+  EXPECT_LT(s.bad_3, 10.0);
+}
+
+TEST(ShippedModels, AnUntrainedModelFailsTheSameCheck) {
+  // What the two tests above would see from a file of random weights: the bounds are not loose.
+  const auto path = (std::filesystem::temp_directory_path() / "mlg_untrained_tiny_fast.safetensors").string();
+  auto model = create_model(load_builtin_config("tiny_fast"), 3);
+  save_model(path, model);
+  const auto s = score_on_generated_scenes(path);
+  std::filesystem::remove(path);
+  std::cout << "[ untrained] EPE " << s.epe << " px, bad-3 " << s.bad_3 << " %\n";
+  EXPECT_GT(s.epe, 1.5);
+  EXPECT_GT(s.bad_3, 10.0);
+}
+
+}  // namespace
+}  // namespace mlg_stereo
