@@ -42,23 +42,21 @@ SceneScores score_on_generated_scenes(const std::string& path) {
 
 std::string shipped(const std::string& name) { return std::string(MLG_SOURCE_DIR) + "/models/" + name; }
 
-TEST(ShippedModels, DefaultModelMatchesHeldOutScenes) {
-  const auto path = shipped("mlg_stereo_default.safetensors");
+// Both shipped files must exist (they are part of the repository) and match the held-out scenes.
+void expect_matches_held_out_scenes(const std::string& label, const std::string& file) {
+  const auto path = shipped(file);
   ASSERT_TRUE(std::filesystem::exists(path)) << path << " is part of the repository";
   const auto s = score_on_generated_scenes(path);
-  std::cout << "[ shipped  ] default: EPE " << s.epe << " px, bad-3 " << s.bad_3 << " %\n";
-  EXPECT_LT(s.epe, 1.5);
-  EXPECT_LT(s.bad_3, 10.0);
+  std::cout << "[ shipped  ] " << label << ": EPE " << s.epe << " px, bad-3 " << s.bad_3 << " %\n";
+  EXPECT_LT(s.epe, 1.5) << path;
+  EXPECT_LT(s.bad_3, 10.0) << path;
 }
 
-TEST(ShippedModels, FastModelMatchesHeldOutScenes) {
-  const auto path = shipped("mlg_stereo_fast.safetensors");
-  ASSERT_TRUE(std::filesystem::exists(path)) << path << " is part of the repository";
-  const auto s = score_on_generated_scenes(path);
-  std::cout << "[ shipped  ] fast: EPE " << s.epe << " px, bad-3 " << s.bad_3 << " %\n";
-  EXPECT_LT(s.epe, 1.5);
-  EXPECT_LT(s.bad_3, 10.0);
+TEST(ShippedModels, DefaultModelMatchesHeldOutScenes) {
+  expect_matches_held_out_scenes("default", "mlg_stereo_default.safetensors");
 }
+
+TEST(ShippedModels, FastModelMatchesHeldOutScenes) { expect_matches_held_out_scenes("fast", "mlg_stereo_fast.safetensors"); }
 
 TEST(ShippedModels, AnUntrainedModelFailsTheSameCheck) {
   // What the two tests above would see from a file of random weights: the bounds are not loose.
