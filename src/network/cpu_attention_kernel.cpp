@@ -142,10 +142,7 @@ bool fused_cpu_attention_applies(const torch::Tensor& q, const torch::Tensor& k,
   const auto d = q.size(-1);
   const bool width_ok = (d == 8 || d == 16 || d == 32) && k.size(-1) == d && v.size(-1) == d;
   const bool shapes_ok = k.size(0) == q.size(0) && v.sizes() == k.sizes() && k.size(1) == q.size(1) && k.size(2) > 0;
-  const bool no_grad = !(q.requires_grad() || k.requires_grad() || v.requires_grad());
-  const bool cpu_float = q.device().is_cpu() && q.scalar_type() == torch::kFloat &&
-                         k.scalar_type() == torch::kFloat && v.scalar_type() == torch::kFloat;
-  return width_ok && shapes_ok && no_grad && cpu_float && cpu_has_avx2_fma();
+  return width_ok && shapes_ok && cpu_float_inference({q, k, v}) && cpu_has_avx2_fma();
 #else
   return false;
 #endif
@@ -174,10 +171,7 @@ bool single_query_cpu_attention_applies(const torch::Tensor& q, const torch::Ten
   const bool shapes_ok = k.size(0) == q.size(0) && v.size(0) == q.size(0) && k.size(1) == q.size(1) &&
                          v.size(1) == q.size(1) && k.size(3) == q.size(3) && v.size(2) == k.size(2) &&
                          k.size(2) >= 1 && k.size(2) <= kSingleQueryMaxKeys;
-  const bool no_grad = !(q.requires_grad() || k.requires_grad() || v.requires_grad());
-  const bool cpu_float = q.device().is_cpu() && q.scalar_type() == torch::kFloat &&
-                         k.scalar_type() == torch::kFloat && v.scalar_type() == torch::kFloat;
-  return shapes_ok && no_grad && cpu_float;
+  return shapes_ok && cpu_float_inference({q, k, v});
 }
 
 torch::Tensor single_query_cpu_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {

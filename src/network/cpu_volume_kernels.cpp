@@ -108,11 +108,7 @@ void conv_row(const Volume& in, const float* kernel, int64_t d, int64_t y, float
 }  // namespace
 
 bool cpu_volume_kernels_apply(const std::vector<torch::Tensor>& tensors) {
-  for (const auto& t : tensors) {
-    if (!t.defined() || !t.device().is_cpu() || t.scalar_type() != torch::kFloat) return false;
-    if (torch::GradMode::is_enabled() && t.requires_grad()) return false;  // parameters keep the flag in inference
-  }
-  return cpu_has_avx2_fma();
+  return cpu_float_inference(tensors) && cpu_has_avx2_fma();
 }
 
 CorrelationVolumes direct_correlation_volumes(const torch::Tensor& left, const torch::Tensor& right, int64_t groups) {

@@ -85,10 +85,14 @@ torch::Tensor apply_transposed_conv2d(torch::nn::ConvTranspose2d layer, const to
   const auto k = *o.kernel_size(), s = *o.stride();
   const bool plain = (*o.output_padding())[0] == 0 && (*o.output_padding())[1] == 0 && o.groups() == 1 &&
                      (*o.dilation())[0] == 1 && (*o.dilation())[1] == 1 && padding != nullptr && x.is_cpu();
-  const bool doubling = k[0] == 4 && k[1] == 4 && s[0] == 2 && s[1] == 2 && (**padding)[0] == 1 && (**padding)[1] == 1;
-  const bool patches = k[0] == s[0] && k[1] == s[1] && k[0] == k[1] && (**padding)[0] == 0 && (**padding)[1] == 0;
-  if (plain && doubling) return doubling_transposed_conv(x, layer->weight, layer->bias);
-  if (plain && patches) return patch_transposed_conv2d(x, layer->weight, layer->bias);
+  if (!plain) return layer->forward(x);  // padding is only read once known to be numbers
+  const auto p = **padding;
+  if (k[0] == 4 && k[1] == 4 && s[0] == 2 && s[1] == 2 && p[0] == 1 && p[1] == 1) {
+    return doubling_transposed_conv(x, layer->weight, layer->bias);
+  }
+  if (k[0] == s[0] && k[1] == s[1] && k[0] == k[1] && p[0] == 0 && p[1] == 0) {
+    return patch_transposed_conv2d(x, layer->weight, layer->bias);
+  }
   return layer->forward(x);
 }
 

@@ -3,6 +3,10 @@
 // both, so the library itself still runs on any x86-64 (or other) CPU through libtorch's ops.
 #pragma once
 
+#include <torch/torch.h>
+
+#include <vector>
+
 #if defined(__x86_64__) && defined(__GNUC__)
 #define MLG_AVX2_KERNELS 1
 #define MLG_AVX2 __attribute__((target("avx2,fma")))
@@ -14,5 +18,10 @@ namespace mlg_stereo {
 
 // True when this CPU runs AVX2 and FMA instructions and the kernels were compiled (checked once).
 bool cpu_has_avx2_fma();
+
+// True when every tensor is defined, float32 and on the CPU, and no gradient is wanted from any of them (grad
+// mode off, or none requiring one; parameters keep their flag in inference mode): what every hand-written
+// inference kernel needs before it reads raw float pointers.
+bool cpu_float_inference(const std::vector<torch::Tensor>& tensors);
 
 }  // namespace mlg_stereo
