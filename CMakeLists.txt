@@ -61,7 +61,7 @@ endif()
 
 file(GLOB_RECURSE CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 if(NOT OpenCV_FOUND)
-  list(FILTER CLI_SOURCES EXCLUDE REGEX ".*/(infer|eval)_command\\.cpp$")
+  list(FILTER CLI_SOURCES EXCLUDE REGEX ".*/(infer|eval|scenes)_command\\.cpp$")
 endif()
 add_executable(mlg_stereo_cli ${CLI_SOURCES})
 set_target_properties(mlg_stereo_cli PROPERTIES OUTPUT_NAME mlg_stereo)

@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <package format="2">
   <name>mlg_stereo</name>
-  <version>0.1.0</version>
+  <version>0.6.0</version>
   <description>
     Learned stereo depth for ROS 1: the MLG-Stereo network (ViT-based iterative stereo matching) on libtorch,
     a ROS-free core library and command line, and a nodelet that publishes disparity, metric depth and
@@ -23,9 +23,19 @@
   <depend>stereo_msgs</depend>
   <depend>dynamic_reconfigure</depend>
   <depend>diagnostic_updater</depend>
-  <test_depend>rostest</test_depend>
+  <depend>diagnostic_msgs</depend>
+  <!-- System libraries (rosdep keys): the core's image I/O and SGBM, the network's runtime. -->
+  <depend>libopencv-dev</depend>
+  <depend>libtorch-dev</depend>
+  <depend>boost</depend>
+  <exec_depend>libopenblas0-pthread</exec_depend>
   <exec_depend>rosbag</exec_depend>
-  <test_depend>diagnostic_msgs</test_depend>
+  <test_depend>rostest</test_depend>
+  <test_depend>gtest</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
+  <test_depend>python3-numpy</test_depend>
+  <test_depend>python3-opencv</test_depend>
+  <test_depend>rosbag</test_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>

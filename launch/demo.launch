@@ -16,11 +16,12 @@
   <arg name="baseline" default="0.160"/>
   <arg name="rate" default="2.0"/>
   <arg name="camera" default="stereo"/>
+  <arg name="frame" default="stereo_left_optical_frame"/>
   <arg name="backend" default="mlg"/>
   <arg name="model" default=""/>
   <arg name="device" default="cpu"/>
-  <arg name="input_scale" default="0.5"/>
-  <arg name="max_disparity" default="128"/>            <!-- at input_scale 0.5: 256 full-size pixels -->
+  <arg name="input_scale" default="0.0"/>              <!-- 0 = auto: the range fits the model's trained one -->
+  <arg name="max_disparity" default="288"/>            <!-- input pixels: Aloe's disparities reach 270 -->
   <arg name="rviz" default="false"/>
   <arg name="snapshot" default=""/>                    <!-- a folder: store one frame there and end the launch -->
 
@@ -34,7 +35,7 @@
     <param name="cy" value="$(arg cy)"/>
     <param name="baseline" value="$(arg baseline)"/>
     <param name="rate" value="$(arg rate)"/>
-    <param name="frame_id" value="stereo_left_optical_frame"/>
+    <param name="frame_id" value="$(arg frame)"/>
   </node>
   <include file="$(find mlg_stereo)/launch/stereo_depth.launch">
     <arg name="camera" value="$(arg camera)"/>
@@ -48,5 +49,6 @@
         ns="$(arg camera)" output="screen" required="true">
     <param name="out_dir" value="$(arg snapshot)"/>
   </node>
-  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find mlg_stereo)/config/stereo_depth.rviz"/>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" ns="$(arg camera)"
+        args="-d $(find mlg_stereo)/config/stereo_depth.rviz -f $(arg frame)"/>
 </launch>

@@ -9,9 +9,10 @@
   <arg name="backend" default="mlg"/>
   <arg name="device" default="cpu"/>
   <arg name="approximate_sync" default="false"/>
-  <arg name="input_scale" default="1.0"/>
-  <arg name="max_disparity" default="192"/>
+  <arg name="input_scale" default="0.0"/>             <!-- 0 = auto -->
+  <arg name="max_disparity" default="256"/>           <!-- input-image pixels -->
   <arg name="rviz" default="false"/>
+  <arg name="frame" default="stereo_left_optical_frame"/>  <!-- rviz's fixed frame: the bag's left optical frame -->
 
   <param name="/use_sim_time" value="true"/>
   <include file="$(find mlg_stereo)/launch/stereo_depth.launch">
@@ -26,5 +27,6 @@
   <!-- loop is a flag of rosbag play, so it goes in only when asked for. -->
   <node pkg="rosbag" type="play" name="player" required="true" output="screen"
         args="--clock -r $(arg rate) $(eval '--loop' if loop else '') $(arg bag)"/>
-  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find mlg_stereo)/config/stereo_depth.rviz"/>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" ns="$(arg camera)"
+        args="-d $(find mlg_stereo)/config/stereo_depth.rviz -f $(arg frame)"/>
 </launch>

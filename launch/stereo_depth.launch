@@ -21,8 +21,8 @@
   <arg name="depth_encoding" default="32FC1"/>         <!-- 32FC1 metres (NaN) | 16UC1 millimetres (0) -->
   <!-- Initial dynamic reconfigure values (rqt_reconfigure changes them at run time). -->
   <arg name="iterations" default="32"/>
-  <arg name="max_disparity" default="192"/>
-  <arg name="input_scale" default="1.0"/>
+  <arg name="max_disparity" default="256"/>           <!-- input-image pixels, as stereo_image_proc's range -->
+  <arg name="input_scale" default="0.0"/>             <!-- 0 = auto: the range fits the model's trained one -->
   <arg name="point_cloud_decimation" default="1"/>
   <arg name="points_max_rate" default="0.0"/>
   <arg name="manager" default="stereo_depth_manager"/> <!-- an existing manager when start_manager is false -->

@@ -113,7 +113,10 @@ std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::str
   const auto x = value.find('x');
   try {
     if (x == std::string::npos) throw std::invalid_argument(value);
-    const auto w = std::stoll(value.substr(0, x)), h = std::stoll(value.substr(x + 1));
+    size_t w_end = 0, h_end = 0;
+    const std::string ws = value.substr(0, x), hs = value.substr(x + 1);
+    const auto w = std::stoll(ws, &w_end), h = std::stoll(hs, &h_end);
+    if (w_end != ws.size() || h_end != hs.size()) throw std::invalid_argument(value);  // "640x480px"
     if (w < lo || h < lo || w > hi || h > hi) throw std::out_of_range(value);
     return {w, h};
   } catch (const std::logic_error&) {

@@ -11,14 +11,18 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "mlg_stereo/cli/args.hpp"
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/io/colormap.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/stereo_datasets.hpp"
+#include "mlg_stereo/matchers/scaled_matching.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/training/metrics.hpp"
+#include "mlg_stereo/training/photometric_metrics.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -29,13 +33,14 @@ using cli::ValueError;
 
 const cli::ArgParser& parser() {
   static const cli::ArgParser p({
-      {"dataset", "KIND", "middlebury2001 | middeval3 | sceneflow | kitti2012 | kitti2015 | eth3d (required)"},
+      {"dataset", "KIND", "middlebury2001 | middeval3 | sceneflow | kitti2012 | kitti2015 | eth3d | sequence (required)"},
       {"root", "DIR", "dataset folder (required)"},
       {"backend", "LIST", "comma-separated backends run side by side (default mlg,sgbm)"},
       {"model", "FILE", "mlg weights (default: the shipped model); torchscript: the .pt file"},
       {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
       {"iters", "N", "refinement iterations, 1..64 (default 32)"},
-      {"max-disp", "D", "disparity range, multiple of 32 up to 768 (default 192)"},
+      {"max-disp", "D", "disparity range in input-image pixels, 1..3072 (default 256)"},
+      {"scale", "S", "match at S times the input size, or auto (default): the range fits the model's trained one"},
       {"pairs", "LIST", "comma-separated pair names to evaluate (default: all)"},
       {"limit", "N", "evaluate the first N pairs only"},
       {"out", "DIR", "write results.md, results.json and error_maps/BACKEND/PAIR_{error,disparity}.png"},
@@ -52,7 +57,9 @@ std::string usage() {
   return "usage: mlg_stereo eval --dataset KIND --root DIR [--backend mlg,sgbm] [options]\n\n"
          "Metrics: EPE (px, predicted pixels), bad 0.5/1/2/3 (% > x px), D1 (% > 3 px and > 5%), density.\n"
          "All pixels with ground truth, and non-occluded ones where the dataset has masks. Error maps:\n"
-         "black no ground truth, magenta hole, dark green < 0.5, green < 1, yellow < 2, orange < 3, red >= 3 px.\n\n"
+         "black no ground truth, magenta hole, dark green < 0.5, green < 1, yellow < 2, orange < 3, red >= 3 px.\n"
+         "Pairs without ground truth: photometric error (grey levels, right image warped into the left, holes\n"
+         "filled from the background) and left-right consistency (% of pixels within 1 px, holes inconsistent).\n\n"
          "options:\n" + parser().help();
 }
 
@@ -72,6 +79,7 @@ struct EvalSettings {
   int64_t limit = -1;
   MatcherSpec spec;
   MatchOptions options;
+  double scale = kAutomaticScale;
   bool holes_are_errors = true;
 };
 
@@ -102,8 +110,11 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.precision = a.value("precision", "fp32");
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = a.int_value("iters", 32, 1, 64);
-  s.options.max_disparity = a.int_value("max-disp", 192, 32, 768);
-  if (s.options.max_disparity % 32 != 0) throw ValueError("--max-disp must be a multiple of 32, got " + a.value("max-disp"));
+  s.options.max_disparity = a.int_value("max-disp", 256, 1, 3072);
+  if (a.value("scale", "auto") != "auto") {
+    s.scale = a.double_value("scale", 1.0);
+    if (!(s.scale > 0.0 && s.scale <= 1.0)) throw ValueError("--scale must be auto or in (0, 1], got " + a.value("scale"));
+  }
   s.holes_are_errors = !a.flag("holes-not-errors");
   return s;
 }
@@ -111,17 +122,16 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
 std::vector<StereoDatasetEntry> select_pairs(const EvalSettings& s) {
   std::vector<StereoDatasetEntry> chosen;
   for (auto& e : list_stereo_dataset(s.kind, s.root)) {
-    if (e.disparity.empty()) continue;
     if (!s.pairs.empty() && std::find(s.pairs.begin(), s.pairs.end(), e.name) == s.pairs.end()) continue;
     chosen.push_back(std::move(e));
   }
   for (const auto& want : s.pairs) {
     if (std::none_of(chosen.begin(), chosen.end(), [&](const auto& e) { return e.name == want; })) {
-      throw ValueError("--pairs: no pair '" + want + "' with ground truth in " + s.root);
+      throw ValueError("--pairs: no pair '" + want + "' in " + s.root);
     }
   }
   if (s.limit > 0 && static_cast<int64_t>(chosen.size()) > s.limit) chosen.resize(static_cast<size_t>(s.limit));
-  if (chosen.empty()) throw std::runtime_error(s.root + ": no " + to_string(s.kind) + " pairs with ground truth");
+  if (chosen.empty()) throw std::runtime_error(s.root + ": no " + to_string(s.kind) + " pairs");
   return chosen;
 }
 
@@ -133,9 +143,12 @@ torch::Tensor tensor_of(const cv::Mat& m) {
 
 struct PairResult {
   std::string pair;
+  bool has_truth = false;
   DisparityMetrics all, nonocc;
   bool has_nonocc = false;
+  PhotometricMetrics photometric;  // pairs without ground truth
   double ms = 0;
+  double scale = 1;
 };
 
 struct BackendResult {
@@ -177,13 +190,51 @@ std::string table(const std::vector<BackendResult>& results, bool nonocc) {
   for (size_t i = 0; i < n; ++i) {
     for (const auto& r : results) {
       const auto& p = r.pairs[i];
-      if (!nonocc || p.has_nonocc) t += row(p.pair, r.backend, nonocc ? p.nonocc : p.all, p.ms);
+      if (p.has_truth && (!nonocc || p.has_nonocc)) t += row(p.pair, r.backend, nonocc ? p.nonocc : p.all, p.ms);
     }
   }
   for (const auto& r : results) {
     double ms = 0;
-    for (const auto& p : r.pairs) ms += p.ms / static_cast<double>(n);
-    t += row("**mean of " + std::to_string(n) + "**", r.backend, nonocc ? r.nonocc.mean_per_pair() : r.all.mean_per_pair(), ms);
+    int64_t with_truth = 0;
+    for (const auto& p : r.pairs) ms += p.has_truth ? p.ms : 0.0, with_truth += p.has_truth;
+    t += row("**mean of " + std::to_string(with_truth) + "**", r.backend,
+             nonocc ? r.nonocc.mean_per_pair() : r.all.mean_per_pair(), ms / std::max<int64_t>(with_truth, 1));
+  }
+  return t;
+}
+
+std::string photometric_row(const std::string& pair, const std::string& backend, const PhotometricMetrics& m, double ms) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(2) << "| " << pair << " | " << backend << " | " << m.photometric_error << " | "
+    << m.lr_consistency << " | " << 100.0 * m.density << " | " << std::setprecision(0) << ms << " |\n";
+  return o.str();
+}
+
+// Pairs without ground truth; the mean row averages each measure over the pairs.
+std::string photometric_table(const std::vector<BackendResult>& results) {
+  std::string t = "| pair | backend | photometric error (grey levels) | LR consistency % | density % | time ms |\n"
+                  "|---|---|---|---|---|---|\n";
+  for (size_t i = 0; i < results.front().pairs.size(); ++i) {
+    for (const auto& r : results) {
+      const auto& p = r.pairs[i];
+      if (!p.has_truth) t += photometric_row(p.pair, r.backend, p.photometric, p.ms);
+    }
+  }
+  for (const auto& r : results) {
+    PhotometricMetrics mean;
+    double ms = 0;
+    int64_t n = 0;
+    for (const auto& p : r.pairs) {
+      if (p.has_truth) continue;
+      mean.photometric_error += p.photometric.photometric_error;
+      mean.lr_consistency += p.photometric.lr_consistency;
+      mean.density += p.photometric.density;
+      ms += p.ms;
+      ++n;
+    }
+    const double k = 1.0 / static_cast<double>(std::max<int64_t>(n, 1));
+    mean.photometric_error *= k, mean.lr_consistency *= k, mean.density *= k;
+    t += photometric_row("**mean of " + std::to_string(n) + "**", r.backend, mean, ms * k);
   }
   return t;
 }
@@ -195,8 +246,41 @@ void write_maps(const EvalSettings& s, const std::string& backend, const std::st
   fs::create_directories(dir);
   std::string stem = pair;
   std::replace(stem.begin(), stem.end(), '/', '_');
+  if (gt.empty()) {
+    write_image((dir / (stem + "_disparity.png")).string(), colorize_disparity(disparity));
+    return;
+  }
   write_image((dir / (stem + "_error.png")).string(), colorize_disparity_error(disparity, gt));
   write_image((dir / (stem + "_disparity.png")).string(), colorize_disparity(disparity, robust_max(gt)));
+}
+
+void score_with_truth(const StereoDatasetSample& sample, const cv::Mat& disparity, BackendResult& r, PairResult& p) {
+  const auto pred = tensor_of(disparity), gt = tensor_of(sample.disparity);
+  const auto has_truth = torch::isfinite(gt);
+  p.all = r.all.add(pred, gt, has_truth);
+  if (!sample.nonocc.empty()) {
+    p.has_nonocc = true;
+    p.nonocc = r.nonocc.add(pred, gt, has_truth & (tensor_of(sample.nonocc) > 0));
+  }
+  std::cerr << std::fixed << std::setprecision(2) << "  " << r.backend << " " << p.pair << ": bad-2 " << p.all.bad_2
+            << "%, EPE " << p.all.epe << " px, scale " << std::setprecision(3) << p.scale << ", "
+            << std::setprecision(0) << p.ms << " ms\n";
+}
+
+// The right view's disparity comes from matching the mirrored pair (mirrored right as the left view).
+PhotometricMetrics score_without_truth(StereoMatcher& matcher, const EvalSettings& s, const StereoDatasetSample& sample,
+                                       const cv::Mat& disparity) {
+  cv::Mat left_mirror, right_mirror, right_disparity;
+  cv::flip(sample.right, left_mirror, 1);
+  cv::flip(sample.left, right_mirror, 1);
+  cv::flip(match_input_range(matcher, left_mirror, right_mirror, s.options, s.scale).result.disparity, right_disparity,
+           1);
+  const auto m = photometric_metrics(tensor_of(to_grey8(sample.left)), tensor_of(to_grey8(sample.right)),
+                                     tensor_of(disparity), tensor_of(right_disparity));
+  std::cerr << std::fixed << std::setprecision(2) << "  " << sample.name << ": photometric error "
+            << m.photometric_error << ", LR consistency " << m.lr_consistency << "%, density " << 100.0 * m.density
+            << "%\n";
+  return m;
 }
 
 void evaluate_backend(const EvalSettings& s, const std::vector<StereoDatasetEntry>& entries, BackendResult& r) {
@@ -209,20 +293,20 @@ void evaluate_backend(const EvalSettings& s, const std::vector<StereoDatasetEntr
   for (const auto& entry : entries) {
     const auto sample = read_stereo_sample(entry);
     const auto start = std::chrono::steady_clock::now();
-    const auto result = matcher->match(sample.left, sample.right, s.options);
+    const auto match = match_input_range(*matcher, sample.left, sample.right, s.options, s.scale);
+    const auto& result = match.result;
     PairResult p;
     p.pair = entry.name;
     p.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    const auto pred = tensor_of(result.disparity), gt = tensor_of(sample.disparity);
-    const auto has_truth = torch::isfinite(gt);
-    p.all = r.all.add(pred, gt, has_truth);
-    if (!sample.nonocc.empty()) {
-      p.has_nonocc = true;
-      p.nonocc = r.nonocc.add(pred, gt, has_truth & (tensor_of(sample.nonocc) > 0));
+    p.scale = match.scale;
+    p.has_truth = !sample.disparity.empty();
+    if (p.has_truth) {
+      score_with_truth(sample, result.disparity, r, p);
+      write_maps(s, r.backend, entry.name, result.disparity, sample.disparity);
+    } else {
+      p.photometric = score_without_truth(*matcher, s, sample, result.disparity);
+      write_maps(s, r.backend, entry.name, result.disparity, cv::Mat());
     }
-    std::cerr << std::fixed << std::setprecision(2) << "  " << r.backend << " " << entry.name << ": bad-2 "
-              << p.all.bad_2 << "%, EPE " << p.all.epe << " px, " << std::setprecision(0) << p.ms << " ms\n";
-    write_maps(s, r.backend, entry.name, result.disparity, sample.disparity);
     r.pairs.push_back(p);
   }
 }
@@ -245,9 +329,16 @@ JsonValue results_json(const EvalSettings& s, const std::vector<BackendResult>& 
     for (const auto& p : r.pairs) {
       JsonValue pj = JsonValue::object();
       pj["pair"] = p.pair;
-      pj["all"] = metrics_json(p.all);
-      if (p.has_nonocc) pj["nonocc"] = metrics_json(p.nonocc);
+      if (p.has_truth) {
+        pj["all"] = metrics_json(p.all);
+        if (p.has_nonocc) pj["nonocc"] = metrics_json(p.nonocc);
+      } else {
+        pj["photometric_error"] = p.photometric.photometric_error;
+        pj["lr_consistency"] = p.photometric.lr_consistency;
+        pj["density"] = p.photometric.density;
+      }
       pj["ms"] = p.ms;
+      pj["scale"] = p.scale;
       pairs.push_back(pj);
     }
     b["pairs"] = pairs;
@@ -267,11 +358,18 @@ int run(const EvalSettings& s) {
     evaluate_backend(s, entries, results.back());
   }
   std::string md = "# " + to_string(s.kind) + " (" + s.root + "), " + std::to_string(s.options.iterations) +
-                   " iterations, max disparity " + std::to_string(s.options.max_disparity) + "\n\n";
+                   " iterations, max disparity " + std::to_string(s.options.max_disparity) + " input px, scale " +
+                   (s.scale == kAutomaticScale ? std::string("auto") : std::to_string(s.scale)) + "\n\n";
   for (const auto& r : results) md += "- " + r.backend + ": " + r.label + "\n";
-  md += std::string("\n## All pixels with ground truth") + (s.holes_are_errors ? " (holes count as errors)" : "") +
-        "\n\n" + table(results, false);
+  const auto& first = results.front().pairs;
+  const bool any_truth = std::any_of(first.begin(), first.end(), [](const PairResult& p) { return p.has_truth; });
+  const bool any_without = std::any_of(first.begin(), first.end(), [](const PairResult& p) { return !p.has_truth; });
+  if (any_truth) {
+    md += std::string("\n## All pixels with ground truth") + (s.holes_are_errors ? " (holes count as errors)" : "") +
+          "\n\n" + table(results, false);
+  }
   if (results.front().nonocc.pairs() > 0) md += "\n## Non-occluded pixels\n\n" + table(results, true);
+  if (any_without) md += "\n## Pairs without ground truth\n\n" + photometric_table(results);
   std::cout << md;
   if (!s.out.empty()) {
     fs::create_directories(s.out);

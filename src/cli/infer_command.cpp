@@ -46,8 +46,9 @@ const cli::ArgParser& parser() {
       {"model", "FILE", "weights: .safetensors (mlg) or TorchScript .pt (torchscript)"},
       {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
       {"iters", "N", "refinement iterations, 1..64 (default 32; iterative backends)"},
-      {"max-disp", "D", "disparity search range in matched pixels, a multiple of 32 up to 768 (default 192)"},
-      {"scale", "S", "match at S times the input size, 0 < S <= 1; outputs stay at input size (default 1)"},
+      {"max-disp", "D", "disparity search range in input-image pixels, 1..3072 (default 256)"},
+      {"scale", "S", "match at S times the input size, 0 < S <= 1, or auto: the largest scale at which the "
+                     "range fits what the model was trained for; outputs stay at input size (default auto)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       {"precision", "P", "fp32 (default) | fp16 | bf16"},
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
@@ -65,7 +66,7 @@ const cli::ArgParser& parser() {
 std::string usage() {
   return "usage: mlg_stereo infer --left L --right R --out DIR [options]\n\n"
          "Writes disparity.pfm, disparity.png (KITTI 16-bit), disparity_color.png and, with a calibration,\n"
-         "depth.pfm (metres, inf = invalid) and cloud.ply.\n\noptions:\n" +
+         "depth.pfm (metres, NaN = no depth) and cloud.ply.\n\noptions:\n" +
          parser().help();
 }
 
@@ -124,7 +125,7 @@ void resolve_model(const cli::ParsedArgs& a, MatcherSpec& spec) {
   std::string searched;
   spec.model = find_default_model(&searched);
   if (spec.model.empty()) {
-    throw std::runtime_error("no default model is shipped yet (looked for " + (searched.empty() ? "none" : searched) +
+    throw std::runtime_error("the default model file is missing (looked for " + (searched.empty() ? "none" : searched) +
                              "): pass --model FILE, or --config NAME for random weights");
   }
 }
@@ -141,12 +142,13 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.precision = one_of(a, "precision", "fp32", {"fp32", "fp16", "bf16"});
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = a.int_value("iters", 32, 1, 64);
-  s.options.max_disparity = a.int_value("max-disp", 192, 1, 768);
-  if (s.options.max_disparity % 32 != 0) {
-    throw ValueError("--max-disp must be a positive multiple of 32 up to 768, got " + a.value("max-disp"));
+  s.options.max_disparity = a.int_value("max-disp", 256, 1, 3072);
+  if (a.value("scale", "auto") == "auto") {
+    s.scale = kAutomaticScale;
+  } else {
+    s.scale = a.double_value("scale", 1.0);
+    if (!(s.scale > 0.0 && s.scale <= 1.0)) throw ValueError("--scale must be auto or in (0, 1], got " + a.value("scale"));
   }
-  s.scale = a.double_value("scale", 1.0);
-  if (!(s.scale > 0.0 && s.scale <= 1.0)) throw ValueError("--scale must be in (0, 1], got " + a.value("scale"));
   s.calib = calibration(a);
   resolve_model(a, s.spec);
   return s;
@@ -201,16 +203,17 @@ int run(const InferSettings& s) {
   std::cout << "loading model (" << s.spec.backend << (s.spec.model.empty() ? "" : ", " + s.spec.model) << ")...\n"
             << std::flush;
   const std::unique_ptr<StereoMatcher> matcher = create_matcher(s.spec);
-  const cv::Size matched = matching_size(left.size(), s.scale);
-  std::cout << "matching " << size_string(left)
-            << (s.scale < 1.0 ? " at " + std::to_string(matched.width) + "x" + std::to_string(matched.height) : "")
-            << "...\n" << std::flush;
+  std::cout << "matching " << size_string(left) << "...\n" << std::flush;
   const auto match_start = Clock::now();
-  const MatchResult result = match_at_scale(*matcher, left, right, s.options, s.scale).result;
+  const ScaledMatch match = match_input_range(*matcher, left, right, s.options, s.scale);
+  const MatchResult& result = match.result;
   const double match_ms = ms_since(match_start);
   write_outputs(s, left, result.disparity);
-  std::cout << std::fixed << std::setprecision(1) << "done: backend " << matcher->name() << ", " << size_string(left)
-            << ", max disparity " << result.max_disparity_used;
+  const cv::Size matched = matching_size(left.size(), match.scale);
+  std::cout << std::fixed << std::setprecision(3) << "done: backend " << matcher->name() << ", " << size_string(left)
+            << " matched at " << matched.width << "x" << matched.height << " (scale " << match.scale
+            << (match.automatic ? ", auto" : "") << ")" << std::setprecision(1) << ", max disparity "
+            << result.max_disparity_used << " input px";
   if (result.iterations_used > 0) std::cout << ", " << result.iterations_used << " iterations";
   std::cout << ", matching " << match_ms << " ms, total " << ms_since(start) << " ms, valid "
             << 100.0 * valid_fraction(result.disparity) << "% of pixels\n";

@@ -25,6 +25,7 @@
 #include "mlg_stereo/training/trainer.hpp"
 #ifdef MLG_STEREO_HAVE_OPENCV
 #include "mlg_stereo/io/dataset_samples.hpp"
+#include "mlg_stereo/io/texture_bank_loader.hpp"
 #endif
 
 namespace mlg_stereo {
@@ -53,6 +54,9 @@ const cli::ArgParser& parser() {
       {"scene", "WxH", "generated scene size before scaling and cropping (default 320x160)"},
       {"scene-max-disp", "D", "largest generated disparity, px (default 64)"},
       {"dataset", "KIND:ROOT", "also train on a dataset folder (repeatable; needs OpenCV)", true},
+      {"realistic-scenes", "", "ground planes, far backgrounds, varied ranges, low light, grey views, more objects"},
+      {"textures", "DIR", "photo texture folder for --realistic-scenes (repeatable; needs OpenCV; "
+                          "scripts/prepare_textures.sh makes one)", true},
       {"iters", "N", "refinement iterations while training (default 22)"},
       {"max-disp", "D", "network disparity range while training, multiple of 32 (default 192)"},
       {"lr", "X", "peak learning rate (default 2e-4)"},
@@ -116,6 +120,9 @@ TrainerOptions options_from_args(const cli::ParsedArgs& a) {
   o.precision = a.value("precision", "fp32");
   o.seed = static_cast<uint64_t>(a.int_value("seed", 0, 0, 2147483647));
   o.datasets = a.values("dataset");
+  o.scene_realistic = a.flag("realistic-scenes");
+  o.scene_textures = a.values("textures");
+  if (!o.scene_textures.empty() && !o.scene_realistic) throw UsageError("--textures needs --realistic-scenes");
   return o;
 }
 
@@ -125,6 +132,14 @@ std::shared_ptr<const SampleSource> make_data(const TrainerOptions& o) {
   scene.width = o.scene_width;
   scene.min_disparity = o.scene_min_disparity;
   scene.max_disparity = o.scene_max_disparity;
+  if (o.scene_realistic) scene = realistic_scene_options(scene);
+  if (!o.scene_textures.empty()) {
+#ifdef MLG_STEREO_HAVE_OPENCV
+    scene.photos = std::make_shared<const TextureBank>(load_texture_bank(o.scene_textures));
+#else
+    throw std::runtime_error("--textures: this build has no OpenCV to read image files");
+#endif
+  }
   std::vector<std::shared_ptr<const SampleSource>> sources{std::make_shared<GeneratedSamples>(scene, o.seed)};
   for (const auto& spec : o.datasets) {
 #ifdef MLG_STEREO_HAVE_OPENCV
@@ -193,6 +208,7 @@ void save(Trainer& trainer, const RunControl& c) {
   trainer.save_checkpoint(checkpoint_path(c));
   save_model(model_path(c), trainer.model(),
              {{"trained_steps", std::to_string(trainer.next_step())},
+              {kMetaTrainedMaxDisparity, std::to_string(static_cast<int64_t>(trainer.options().scene_max_disparity))},
               {"trainer_options", trainer_options_to_json(trainer.options())}});
 }
 
@@ -273,7 +289,7 @@ RunControl control_from_args(const cli::ParsedArgs& a) {
 
 // Options a resumed run takes from its checkpoint; giving them again would train something else.
 const char* const kFixedOnResume[] = {"config", "init-model", "dinov2", "batch", "crop", "scene", "scene-max-disp",
-                                      "dataset", "iters", "max-disp", "lr", "weight-decay", "clip", "gamma",
+                                      "dataset", "realistic-scenes", "textures", "iters", "max-disp", "lr", "weight-decay", "clip", "gamma",
                                       "literal-gamma", "no-freeze-bn", "backbone-blocks", "no-augment", "device",
                                       "precision", "seed"};
 

@@ -28,11 +28,13 @@ void check_inputs(const cv::Mat& disparity, const StereoCalibration& calib, cons
 
 // Depth of pixel column x with raw disparity d, or NaN when the pixel has no valid depth.
 inline float depth_at(int x, float d, double fx_b, double doffs, const DepthLimits& limits) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
   if (!std::isfinite(d) || x - d < 0.0f) return kNaN;  // right-image match outside the image
   const double denom = d - doffs;
-  if (denom <= 0.0) return kNaN;  // at or beyond infinity
+  if (denom <= 0.0) return limits.rep117 ? kInf : kNaN;  // at or beyond infinity
   const double z = fx_b / denom;
-  if (z < limits.min_depth_m || z > limits.max_depth_m) return kNaN;
+  if (z < limits.min_depth_m) return limits.rep117 ? -kInf : kNaN;
+  if (z > limits.max_depth_m) return limits.rep117 ? kInf : kNaN;
   return static_cast<float>(z);
 }
 
@@ -79,7 +81,9 @@ cv::Mat disparity_to_depth(const cv::Mat& disparity, const StereoCalibration& ca
 }
 
 cv::Mat disparity_to_points(const cv::Mat& disparity, const StereoCalibration& calib, const DepthLimits& limits) {
-  const cv::Mat depth = disparity_to_depth(disparity, calib, limits);
+  DepthLimits nan_only = limits;  // a point has coordinates or none: NaN, never an infinite point
+  nan_only.rep117 = false;
+  const cv::Mat depth = disparity_to_depth(disparity, calib, nan_only);
   const double fy = calib.fy > 0 ? calib.fy : calib.fx;
   cv::Mat points(disparity.size(), CV_32FC3);
   for (int y = 0; y < depth.rows; ++y) {

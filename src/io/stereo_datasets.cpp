@@ -262,6 +262,32 @@ std::vector<StereoDatasetEntry> list_kitti(const fs::path& root, StereoDatasetKi
   return entries;
 }
 
+// ---- Image sequences without ground truth -------------------------------------------------------------------
+
+// Karlsruhe's I1_<id>.png / I2_<id>.png in one folder, or left/<name> and right/<name> (rtabmap's sample).
+std::vector<StereoDatasetEntry> list_sequence(const fs::path& root) {
+  std::vector<StereoDatasetEntry> entries;
+  const bool split = is_dir(root / "left") && is_dir(root / "right");
+  for (const auto& f : fs::directory_iterator(split ? root / "left" : root)) {
+    const std::string file = f.path().filename().string();
+    StereoDatasetEntry e;
+    e.kind = StereoDatasetKind::Sequence;
+    if (split) {
+      if (!is_file(root / "right" / file)) continue;
+      e.name = f.path().stem().string();
+      e.left = f.path().string();
+      e.right = (root / "right" / file).string();
+    } else {
+      if (file.rfind("I1_", 0) != 0 || !is_file(root / ("I2_" + file.substr(3)))) continue;
+      e.name = fs::path(file.substr(3)).stem().string();
+      e.left = f.path().string();
+      e.right = (root / ("I2_" + file.substr(3))).string();
+    }
+    entries.push_back(e);
+  }
+  return entries;
+}
+
 std::string layout_of(StereoDatasetKind kind, const StereoDatasetOptions& options) {
   switch (kind) {
     case StereoDatasetKind::Middlebury2001:
@@ -275,6 +301,8 @@ std::string layout_of(StereoDatasetKind kind, const StereoDatasetOptions& option
       return "[training/]image_0/*_10.png, image_1/*_10.png";
     case StereoDatasetKind::Kitti2015:
       return "[training/]image_2/*_10.png, image_3/*_10.png";
+    case StereoDatasetKind::Sequence:
+      return "I1_<id>.png and I2_<id>.png, or left/<name> and right/<name>";
   }
   return {};
 }
@@ -316,11 +344,12 @@ StereoDatasetKind parse_stereo_dataset_kind(const std::string& name) {
   static const std::map<std::string, StereoDatasetKind> kinds{
       {"middlebury2001", StereoDatasetKind::Middlebury2001}, {"sceneflow", StereoDatasetKind::SceneFlow},
       {"middeval3", StereoDatasetKind::MiddEval3},           {"kitti2012", StereoDatasetKind::Kitti2012},
-      {"kitti2015", StereoDatasetKind::Kitti2015},           {"eth3d", StereoDatasetKind::Eth3dTwoView}};
+      {"kitti2015", StereoDatasetKind::Kitti2015},           {"eth3d", StereoDatasetKind::Eth3dTwoView},
+      {"sequence", StereoDatasetKind::Sequence}};
   const auto it = kinds.find(name);
   if (it == kinds.end())
     throw std::invalid_argument("unknown stereo dataset '" + name +
-                                "' (expected middlebury2001, sceneflow, middeval3, kitti2012, kitti2015 or eth3d)");
+                                "' (expected middlebury2001, sceneflow, middeval3, kitti2012, kitti2015, eth3d or sequence)");
   return it->second;
 }
 
@@ -332,6 +361,7 @@ std::string to_string(StereoDatasetKind kind) {
     case StereoDatasetKind::Kitti2012: return "kitti2012";
     case StereoDatasetKind::Kitti2015: return "kitti2015";
     case StereoDatasetKind::Eth3dTwoView: return "eth3d";
+    case StereoDatasetKind::Sequence: return "sequence";
   }
   return "unknown";
 }
@@ -348,6 +378,7 @@ std::vector<StereoDatasetEntry> list_stereo_dataset(StereoDatasetKind kind, cons
     case StereoDatasetKind::Eth3dTwoView: entries = list_two_view(root, kind); break;
     case StereoDatasetKind::Kitti2012:
     case StereoDatasetKind::Kitti2015: entries = list_kitti(root, kind); break;
+    case StereoDatasetKind::Sequence: entries = list_sequence(root); break;
   }
   require_entries(entries, root, kind, layout_of(kind, options));
   std::sort(entries.begin(), entries.end(),

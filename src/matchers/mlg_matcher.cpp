@@ -1,5 +1,6 @@
 #include "mlg_stereo/matchers/mlg_matcher.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <iostream>
 #include <stdexcept>
@@ -8,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mlg_stereo/common/cpu_threads.hpp"
+#include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/stage_timer.hpp"
 
@@ -53,13 +55,16 @@ torch::Tensor to_rgb_tensor(const cv::Mat& image, const char* which) {
 
 class MlgMatcher : public StereoMatcher {
  public:
-  MlgMatcher(MlgStereo model, torch::Device device, torch::ScalarType dtype, std::string label)
-      : model_(std::move(model)), device_(device), dtype_(dtype), label_(std::move(label)) {
+  MlgMatcher(MlgStereo model, torch::Device device, torch::ScalarType dtype, std::string label,
+             int trained_max_disparity)
+      : model_(std::move(model)), device_(device), dtype_(dtype), label_(std::move(label)),
+        trained_max_disparity_(trained_max_disparity) {
     model_->to(device_, dtype_);
     model_->eval();
   }
 
   std::string name() const override { return "mlg (" + label_ + ")"; }
+  int trained_max_disparity() const override { return trained_max_disparity_; }
 
   MatchResult match(const cv::Mat& left, const cv::Mat& right, const MatchOptions& options) override {
     if (left.empty() || right.empty()) throw std::invalid_argument("mlg: empty input image");
@@ -71,7 +76,9 @@ class MlgMatcher : public StereoMatcher {
     if (left.cols < 64 || left.rows < 64) throw std::invalid_argument("mlg: images must be at least 64x64");
     RunSettings settings;
     settings.iterations = options.iterations;
-    settings.max_disparity = options.max_disparity;
+    if (options.max_disparity <= 0) throw std::invalid_argument("mlg: max_disparity must be > 0");
+    // The cost volumes work in steps of 32 input pixels: round the range up, within the network's 32..768.
+    settings.max_disparity = std::clamp((options.max_disparity + 31) / 32 * 32, 32, 768);
     validate_run_settings(settings);
 
     torch::InferenceMode guard;
@@ -100,7 +107,22 @@ class MlgMatcher : public StereoMatcher {
   torch::Device device_;
   torch::ScalarType dtype_;
   std::string label_;
+  int trained_max_disparity_ = 0;
 };
+
+// The model file's trained range: its trained_max_disparity, or for files written before that key existed the
+// scene range of the trainer options they carry; 0 when neither is there (a file not written by the trainer).
+int trained_range(const LoadedModel& loaded) {
+  try {
+    const auto it = loaded.metadata.find(kMetaTrainedMaxDisparity);
+    if (it != loaded.metadata.end()) return std::max(0, std::stoi(it->second));
+    const auto options = loaded.metadata.find("trainer_options");
+    if (options == loaded.metadata.end()) return 0;
+    return std::max(0, static_cast<int>(parse_json(options->second).number_or("scene_max_disparity", 0.0)));
+  } catch (const std::exception&) {
+    return 0;  // unreadable metadata: no automatic scaling rather than a wrong one
+  }
+}
 
 }  // namespace
 
@@ -111,7 +133,7 @@ std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
   configure_cpu_runtime(spec.num_threads);
   if (!spec.model.empty()) {
     auto loaded = load_model(spec.model);
-    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model);
+    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model, trained_range(loaded));
   }
   if (spec.config.empty()) {
     std::string searched;
@@ -121,12 +143,12 @@ std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
                                "): pass a model file, or a configuration name for random weights");
     }
     auto loaded = load_model(shipped);
-    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, shipped);
+    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, shipped, trained_range(loaded));
   }
   std::cerr << "warning: mlg backend runs configuration '" << spec.config
             << "' with RANDOM weights: the output is not depth (plumbing and speed checks only)\n";
   return std::make_unique<MlgMatcher>(create_model(load_builtin_config(spec.config)), device, dtype,
-                                      spec.config + ", random weights");
+                                      spec.config + ", random weights", 0);
 }
 
 }  // namespace mlg_stereo

@@ -45,6 +45,25 @@ cv::Size matching_size(const cv::Size& input, double scale) {
           std::max(1, static_cast<int>(std::lround(input.height * s)))};
 }
 
+double automatic_scale(int max_disparity, int trained_max_disparity) {
+  if (trained_max_disparity <= 0 || max_disparity <= trained_max_disparity) return 1.0;
+  return static_cast<double>(trained_max_disparity) / max_disparity;
+}
+
+ScaledMatch match_input_range(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
+                              const MatchOptions& options, double scale) {
+  const bool automatic = scale == kAutomaticScale;
+  if (automatic) scale = automatic_scale(options.max_disparity, matcher.trained_max_disparity());
+  const cv::Size size = matching_size(left.size(), scale);
+  MatchOptions matched = options;
+  matched.max_disparity = std::max(
+      1, static_cast<int>(std::ceil(options.max_disparity * static_cast<double>(size.width) / left.cols - 1e-9)));
+  ScaledMatch out = match_at_scale(matcher, left, right, matched, scale);
+  out.scale = scale;
+  out.automatic = automatic;
+  return out;
+}
+
 ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                            const MatchOptions& options, double scale) {
   ScaledMatch out;
@@ -63,6 +82,7 @@ ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv
   out.result.disparity = disparity_at_input(match.disparity, left.size(), out.scale_back);
   if (!match.confidence.empty()) out.result.confidence = confidence_at_input(match.confidence, left.size());
   out.result.max_disparity_used = static_cast<int>(std::lround(out.max_disparity_used));
+  out.scale = std::min(std::max(scale, 1e-3), 1.0);
   out.result.iterations_used = match.iterations_used;
   out.result.stage_ms["resize"] = resize_ms;
   out.result.stage_ms["match"] = match_ms;

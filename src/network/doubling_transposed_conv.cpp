@@ -1,5 +1,6 @@
 #include "mlg_stereo/network/doubling_transposed_conv.hpp"
 
+#include <variant>
 #include <vector>
 
 #include "mlg_stereo/network/basic_conv3d.hpp"
@@ -81,7 +82,10 @@ torch::Tensor patch_transposed_conv2d(const torch::Tensor& x, const torch::Tenso
 
 torch::Tensor apply_transposed_conv2d(torch::nn::ConvTranspose2d layer, const torch::Tensor& x) {
   const auto& o = layer->options;
-  const auto* padding = c10::get_if<torch::ExpandingArray<2>>(&o.padding());
+  // padding_t is c10::variant in libtorch 1.x and std::variant in 2.x: with std::get_if visible, argument
+  // dependent lookup picks c10::get_if for the former, so one spelling compiles against both.
+  using std::get_if;
+  const auto* padding = get_if<torch::ExpandingArray<2>>(&o.padding());
   const auto k = *o.kernel_size(), s = *o.stride();
   const bool plain = (*o.output_padding())[0] == 0 && (*o.output_padding())[1] == 0 && o.groups() == 1 &&
                      (*o.dilation())[0] == 1 && (*o.dilation())[1] == 1 && padding != nullptr && x.is_cpu();

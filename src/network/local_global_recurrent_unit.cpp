@@ -84,7 +84,7 @@ torch::Tensor LocalGlobalRecurrentUnitImpl::iterate_with_lookup(LgruState& state
   h[2] = gru16_(h[2], gru_input(state, 2, {pool2x(h[1])}), state.attention[2], bias(state, 2));
   h[1] = gru08_(h[1], gru_input(state, 1, {pool2x(h[0]), interp(h[2], h[1])}), state.attention[1], bias(state, 1));
   auto guidance = guidance_(lookup, d, state.memory);            // B x Cq x H4 x W4
-  auto motion = motion_encoder_(guidance, lookup, d);            // B x 128 x H4 x W4
+  auto motion = motion_encoder_(guidance, lookup, d);            // B x motion_dim x H4 x W4
   h[0] = gru04_(h[0], gru_input(state, 0, {motion, interp(h[1], h[0])}), state.attention[0], bias(state, 0));
   return d + disparity_head_(h[0]);
 }

@@ -77,13 +77,13 @@ InputCheck check_pair_consistency(const sensor_msgs::CameraInfo& left, const sen
       return fail(topics.right_info, names[i], text.str());
     }
   }
-  if (left.header.frame_id != right.header.frame_id) {
-    return fail(topics.right_info, "frame",
-                "frame_id '" + right.header.frame_id + "' differs from the left camera_info's '" +
-                    left.header.frame_id + "' (a rectified pair shares one frame)");
-  }
   InputCheck ok;
   ok.ok = true;
+  // Outputs are in the left optical frame whatever the right camera's frame is called.
+  if (left.header.frame_id != right.header.frame_id) {
+    ok.warning = topics.right_info + ": frame_id '" + right.header.frame_id + "' differs from the left camera_info's '" +
+                 left.header.frame_id + "'; ignored, the outputs are in the left frame '" + left.header.frame_id + "'";
+  }
   return ok;
 }
 

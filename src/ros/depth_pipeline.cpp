@@ -18,9 +18,11 @@ double ms_since(Clock::time_point start) {
 
 // `m != m` does not flag NaN in OpenCV's compare; `m == m` is false exactly at NaN.
 cv::Mat nan_mask(const cv::Mat& m) { return ~(m == m); }
+// NaN and +-Inf: the pixels without a depth value (REP 117's infinities are not measurements).
+cv::Mat non_finite_mask(const cv::Mat& m) { return nan_mask(m) | (cv::abs(m) == std::numeric_limits<float>::infinity()); }
 
 cv::Mat validity_as_confidence(const cv::Mat& disparity) {
-  cv::Mat valid = disparity == disparity;  // false exactly at NaN
+  cv::Mat valid = ~non_finite_mask(disparity);
   cv::Mat out;
   valid.convertTo(out, CV_32FC1, 1.0 / 255.0);
   return out;
@@ -30,12 +32,14 @@ cv::Mat validity_as_confidence(const cv::Mat& disparity) {
 
 DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                                      const StereoCalibration& calib, const FrameSettings& settings,
-                                     const OutputDemand& demand) {
+                                     const OutputDemand& demand, bool rep117_depth) {
   DepthProducts out;
   MatchOptions options;
   options.iterations = settings.iterations;
   options.max_disparity = settings.max_disparity;
-  ScaledMatch match = match_at_scale(matcher, left, right, options, settings.input_scale);
+  ScaledMatch match = match_input_range(matcher, left, right, options, settings.input_scale);
+  out.scale = match.scale;
+  out.automatic_scale = match.automatic;
   out.stage_ms = match.result.stage_ms;
   out.scale_back = match.scale_back;
   out.max_disparity_used = match.max_disparity_used;
@@ -53,11 +57,12 @@ DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left
   DepthLimits limits;
   limits.min_depth_m = settings.min_depth;
   limits.max_depth_m = settings.max_depth;
+  limits.rep117 = rep117_depth;
   out.depth = disparity_to_depth(raw, calib, limits);
   if (demand.points) out.points = disparity_to_points(raw, calib, limits);
   if (demand.disparity || demand.disparity_image) {
     out.disparity = raw - calib.doffs();
-    out.disparity.setTo(cv::Scalar(kNaN), nan_mask(out.depth));
+    out.disparity.setTo(cv::Scalar(kNaN), non_finite_mask(out.depth));
   }
   if (out.confidence.empty()) out.confidence = validity_as_confidence(out.depth);
   out.stage_ms["geometry"] = ms_since(start);

@@ -24,7 +24,8 @@ void add_settings(diagnostic_updater::DiagnosticStatusWrapper& st, const FrameRe
   st.add("iterations used by backend", f.iterations_used);
   st.add("max_disparity", s.max_disparity);
   st.add("max_disparity used (input px)", fixed(f.max_disparity_used, 1));
-  st.add("input_scale", fixed(s.input_scale, 3));
+  st.add("input_scale", s.input_scale == 0.0 ? std::string("auto") : fixed(s.input_scale, 3));
+  st.add("matching scale used", fixed(f.scale, 3) + (f.automatic_scale ? " (auto: fits the trained range)" : ""));
   st.add("min_depth", fixed(s.min_depth, 3));
   st.add("max_depth", fixed(s.max_depth, 3));
   st.add("confidence_threshold", fixed(s.confidence_threshold, 3));
@@ -44,13 +45,12 @@ DiagnosticsReporter::DiagnosticsReporter(const ros::NodeHandle& nh, const ros::N
   private_nh.param("diagnostic_period", period, 1.0);
   ros::NodeHandle timer_nh(nh);
   timer_ = timer_nh.createWallTimer(ros::WallDuration(period > 0 ? period : 1.0),
-                                    [this](const ros::WallTimerEvent&) { updater_.force_update(); });
+                                    [this](const ros::WallTimerEvent&) { publish_now(); });
 }
 
 void DiagnosticsReporter::set_model(const ModelInfo& info) {
   std::lock_guard<std::mutex> lock(mutex_);
-  model_ = info;
-  updater_.setHardwareID(info.device);
+  model_ = info;  // the hardware id is set from it on the publishing thread (publish_now), never from here
 }
 
 void DiagnosticsReporter::set_failed(const std::string& why) {
@@ -109,7 +109,17 @@ void DiagnosticsReporter::record_frame_without_subscriber() {
   ++without_subscriber_;
 }
 
-void DiagnosticsReporter::publish_now() { updater_.force_update(); }
+// The updater is not thread-safe: one thread at a time sets its hardware id and publishes.
+void DiagnosticsReporter::publish_now() {
+  std::lock_guard<std::mutex> publishing(publish_mutex_);
+  std::string device;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    device = model_.device.empty() ? "none" : model_.device;
+  }
+  updater_.setHardwareID(device);
+  updater_.force_update();  // calls fill(), which takes mutex_ itself
+}
 
 double DiagnosticsReporter::rate_hz(const ros::WallTime& now) const {
   if (recent_frames_.size() < 2 || (now - recent_frames_.back()).toSec() > kRateWindowS) return 0.0;

@@ -8,9 +8,8 @@ namespace mlg_stereo {
 namespace stereo_node {
 namespace {
 
-constexpr int kDisparityStep = 32;  // learned matchers build cost volumes at 1/4..1/32 resolution
-constexpr int kMinDisparity = 32;
-constexpr int kMaxDisparity = 768;
+constexpr int kMinDisparity = 16;
+constexpr int kMaxDisparity = 3072;
 
 template <typename T>
 T clamp_noted(const char* name, T value, T lo, T hi, std::vector<std::string>* notes) {
@@ -25,26 +24,25 @@ T clamp_noted(const char* name, T value, T lo, T hi, std::vector<std::string>* n
 
 }  // namespace
 
-int snap_max_disparity(int requested) {
-  const int rounded = static_cast<int>(std::lround(static_cast<double>(requested) / kDisparityStep)) * kDisparityStep;
-  return std::min(std::max(rounded, kMinDisparity), kMaxDisparity);
-}
-
-FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std::string>* notes) {
+FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std::string>* notes,
+                                const FrameSettings& previous) {
   FrameSettings s = requested;
   s.iterations = clamp_noted("iterations", s.iterations, 1, 64, notes);
-  s.max_disparity = snap_max_disparity(requested.max_disparity);
-  if (s.max_disparity != requested.max_disparity && notes) {
-    notes->push_back("max_disparity " + std::to_string(requested.max_disparity) +
-                     " is not a multiple of 32 in [32, 768]; using " + std::to_string(s.max_disparity));
-  }
-  if (!(s.input_scale > 0.0)) s.input_scale = 0.1;  // also catches NaN
-  s.input_scale = clamp_noted("input_scale", s.input_scale, 0.1, 1.0, notes);
+  s.max_disparity = clamp_noted("max_disparity", s.max_disparity, kMinDisparity, kMaxDisparity, notes);
+  // 0 asks for the automatic scale; anything else that is not a usable factor is brought into range.
+  if (std::isnan(s.input_scale) || s.input_scale < 0.0) s.input_scale = 0.1;
+  if (s.input_scale != 0.0) s.input_scale = clamp_noted("input_scale", s.input_scale, 0.1, 1.0, notes);
   s.min_depth = clamp_noted("min_depth", s.min_depth, 0.0, 1e4, notes);
   s.max_depth = clamp_noted("max_depth", s.max_depth, 0.01, 1e4, notes);
-  if (s.min_depth > s.max_depth) {
-    if (notes) notes->push_back("min_depth exceeds max_depth; using max_depth for both");
-    s.min_depth = s.max_depth;
+  if (s.min_depth >= s.max_depth) {
+    if (notes) {
+      std::ostringstream text;
+      text << "min_depth " << s.min_depth << " must be below max_depth " << s.max_depth << "; refused, keeping "
+           << previous.min_depth << " .. " << previous.max_depth << " m";
+      notes->push_back(text.str());
+    }
+    s.min_depth = previous.min_depth;
+    s.max_depth = previous.max_depth;
   }
   s.confidence_threshold = clamp_noted("confidence_threshold", s.confidence_threshold, 0.0, 1.0, notes);
   s.point_cloud_decimation = clamp_noted("point_cloud_decimation", s.point_cloud_decimation, 1, 16, notes);

@@ -16,6 +16,7 @@ std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
   nh.param("approximate_sync_max_interval", p->approximate_sync_max_interval, 0.0);
   nh.param<std::string>("image_transport", p->image_transport, "raw");
   nh.param<std::string>("depth_encoding", p->depth_encoding, "32FC1");
+  nh.param("depth_rep117", p->depth_rep117, true);
   nh.param("sync_warning_timeout", p->sync_warning_timeout, 5.0);
   nh.param("warmup_width", p->warmup_width, 320);
   nh.param("warmup_height", p->warmup_height, 256);

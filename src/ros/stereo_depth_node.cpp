@@ -88,7 +88,7 @@ bool StereoDepthNode::start() {
   diagnostics_ = std::make_unique<DiagnosticsReporter>(nh_, private_nh_, name_);
   const std::string param_error = read_static_params(private_nh_, &params_);
   if (!param_error.empty()) {
-    ROS_FATAL("%s: %s", name_.c_str(), param_error.c_str());
+    ROS_ERROR("%s: %s", name_.c_str(), param_error.c_str());
     diagnostics_->set_failed(param_error);
     return false;
   }
@@ -104,7 +104,8 @@ bool StereoDepthNode::start() {
   diagnostics_->set_static_settings({{"queue_size", std::to_string(params_.queue_size)},
                                      {"sync", params_.approximate_sync ? "approximate" : "exact"},
                                      {"image_transport", params_.image_transport},
-                                     {"depth_encoding", params_.depth_encoding}});
+                                     {"depth_encoding", params_.depth_encoding},
+                                     {"depth_rep117", params_.depth_rep117 ? "true" : "false"}});
   sync_monitor_ = std::make_unique<SyncMonitor>(InputSubscriber::monitor_order(resolve_input_topics(nh_)),
                                                 params_.sync_warning_timeout);
   {
@@ -141,7 +142,7 @@ bool StereoDepthNode::load_matcher() {
     }
   }
   if (!error.empty()) {
-    ROS_FATAL("%s: %s", name_.c_str(), error.c_str());
+    ROS_ERROR("%s: %s", name_.c_str(), error.c_str());
     diagnostics_->set_failed(error);
     matcher_.reset();
     return false;
@@ -167,7 +168,7 @@ double StereoDepthNode::warm_up() {
 
 void StereoDepthNode::on_reconfigure(StereoDepthConfig& config, uint32_t, const std::vector<std::string>& clamped) {
   std::vector<std::string> notes = clamped;
-  const FrameSettings s = sanitize_settings(from_config(config), &notes);
+  const FrameSettings s = sanitize_settings(from_config(config), &notes, settings_snapshot());
   to_config(s, &config);  // the server publishes the adjusted values back to clients
   for (const auto& n : notes) ROS_WARN("%s: %s", name_.c_str(), n.c_str());
   {
@@ -198,6 +199,7 @@ void StereoDepthNode::process(const StereoFrame& frame) {
     report_bad_input(check.topic, check.code, check.reason);
     return;
   }
+  if (!check.warning.empty()) ROS_WARN_STREAM_ONCE(check.warning);
   cv::Mat left, right;
   try {
     left = image_to_mat(frame.left_image);
@@ -213,7 +215,8 @@ void StereoDepthNode::process(const StereoFrame& frame) {
   report.stage_ms["queue"] = ms_between(frame.received, start);
   DepthProducts products;
   try {
-    products = compute_depth_products(*matcher_, left, right, check.calibration, settings, demand);
+    products = compute_depth_products(*matcher_, left, right, check.calibration, settings, demand,
+                                      params_.depth_rep117 && params_.depth_encoding == "32FC1");
   } catch (const std::invalid_argument& e) {
     report_bad_input(inputs_->topics().left_image, "matcher_input", e.what());
     return;
@@ -246,6 +249,8 @@ void StereoDepthNode::publish_products(const StereoFrame& frame, const StereoCal
 
   report->published = demand;
   report->max_disparity_used = products.max_disparity_used;
+  report->scale = products.scale;
+  report->automatic_scale = products.automatic_scale;
   report->iterations_used = products.iterations_used;
   report->stage_ms.insert(products.stage_ms.begin(), products.stage_ms.end());
   report->stage_ms["publish"] = ms_between(start, Clock::now());

@@ -1,5 +1,6 @@
 // The nodelet mlg_stereo/stereo_depth: a thin shell around StereoDepthNode.
 #include <memory>
+#include <thread>
 
 #include <nodelet/nodelet.h>
 #include <pluginlib/class_list_macros.hpp>
@@ -10,15 +11,25 @@ namespace mlg_stereo {
 namespace stereo_node {
 
 class StereoDepthNodelet : public nodelet::Nodelet {
+ public:
+  ~StereoDepthNodelet() override {
+    if (starter_.joinable()) starter_.join();  // a start in progress finishes before the node goes
+    node_.reset();
+  }
+
  private:
   void onInit() override {
     node_ = std::make_unique<StereoDepthNode>(getNodeHandle(), getPrivateNodeHandle(), getName());
-    // A failed start has already logged a fatal error naming its cause; the manager and its other nodelets
-    // keep running, this one publishes only its diagnostics.
-    if (!node_->start()) NODELET_FATAL("stereo_depth is not running (see the error above)");
+    // Loading and warming up a model takes seconds: done off the manager's loading thread, so that the other
+    // nodelets of the manager load meanwhile. A failed start is an error in the log and in diagnostics (the
+    // node has already named its cause); the manager and its other nodelets keep running.
+    starter_ = std::thread([this] {
+      if (!node_->start()) NODELET_ERROR("stereo_depth is not running (see the error above)");
+    });
   }
 
   std::unique_ptr<StereoDepthNode> node_;
+  std::thread starter_;
 };
 
 }  // namespace stereo_node

@@ -123,6 +123,42 @@ void draw_blobs(ProceduralTexture& t, SceneRandom& rng, at::Generator& generator
   t.sharpness = rng.uniform(0.5, 1.0) * k_max;
 }
 
+// A bank photo at 1-3 px per texel (more on surfaces that the right view compresses, as for the procedural
+// band limit: min_wavelength grows with the stretch), with its own gain, colour balance and contrast.
+void draw_photo(ProceduralTexture& t, SceneRandom& rng, const TextureLimits& limits, const torch::Device& device) {
+  const auto& images = limits.photos->images;
+  const auto& image = images[static_cast<size_t>(rng.integer(0, static_cast<int64_t>(images.size()) - 1))];
+  t.photo = image.to(device, torch::kFloat).unsqueeze(0);  // [1, 3, h, w]
+  const double stretch = limits.min_wavelength / 4.5;
+  t.photo_scale = std::max(1.0, stretch) * rng.log_uniform(1.0, 3.0);
+  t.photo_offset = {rng.uniform(0.0, static_cast<double>(image.size(2))),
+                    rng.uniform(0.0, static_cast<double>(image.size(1)))};
+  const double gain = rng.log_uniform(0.5, 1.6);
+  for (auto& g : t.photo_gain) g = gain * (1.0 + rng.symmetric(0.08));
+  t.photo_contrast = rng.chance(0.2) ? rng.uniform(0.15, 0.6) : 1.0;
+}
+
+// Bilinear, mirrored sample of the photo at rotated surface coordinates (ur, vr), any equal shape S.
+torch::Tensor photo_value(const ProceduralTexture& t, const torch::Tensor& ur, const torch::Tensor& vr) {
+  namespace F = torch::nn::functional;
+  const auto h = static_cast<double>(t.photo.size(2));
+  const auto w = static_cast<double>(t.photo.size(3));
+  const auto sizes = ur.sizes().vec();
+  const auto tx = ur.reshape({-1}) / t.photo_scale + t.photo_offset[0];  // texels, [N]
+  const auto ty = vr.reshape({-1}) / t.photo_scale + t.photo_offset[1];
+  const auto grid = torch::stack({tx * (2.0 / (w - 1.0)) - 1.0, ty * (2.0 / (h - 1.0)) - 1.0}, -1).view({1, 1, -1, 2});
+  auto sampled = F::grid_sample(t.photo, grid,
+                                F::GridSampleFuncOptions().mode(torch::kBilinear).padding_mode(torch::kReflection)
+                                    .align_corners(true));  // [1, 3, 1, N]
+  std::vector<int64_t> shape{3};
+  shape.insert(shape.end(), sizes.begin(), sizes.end());
+  auto colour = sampled.view(shape);
+  if (t.photo_contrast < 1.0) colour = colour.mean() + (colour - colour.mean()) * t.photo_contrast;
+  std::vector<int64_t> column(shape.size(), 1);
+  column[0] = 3;
+  return colour * torch::tensor({t.photo_gain[0], t.photo_gain[1], t.photo_gain[2]}, colour.options()).view(column);
+}
+
 torch::Tensor pattern_value(const ProceduralTexture& t, const torch::Tensor& u, const torch::Tensor& v) {
   switch (t.kind) {
     case PatternKind::Flat:
@@ -141,6 +177,8 @@ torch::Tensor pattern_value(const ProceduralTexture& t, const torch::Tensor& u, 
     }
     case PatternKind::Blobs:
       return torch::sigmoid(t.sharpness * (evaluate_noise(t.pattern_noise, u, v).squeeze(0) - t.threshold));
+    case PatternKind::Photo:
+      break;  // evaluated in colour by photo_value
   }
   return torch::zeros_like(u + v);
 }
@@ -167,6 +205,15 @@ torch::Tensor evaluate_noise(const NoiseField& field, const torch::Tensor& u, co
 ProceduralTexture random_texture(SceneRandom& rng, at::Generator& generator, const TextureLimits& limits,
                                  const torch::Device& device) {
   ProceduralTexture t;
+  // Only drawn when photos are in use, so scenes without a bank stay what they were.
+  const bool photo = limits.photos != nullptr && !limits.photos->images.empty() && limits.photo_probability > 0.0 &&
+                     rng.chance(limits.photo_probability);
+  if (photo) {
+    t.kind = PatternKind::Photo;
+    t.angle = rng.uniform(0.0, 2.0 * kPi);
+    draw_photo(t, rng, limits, device);
+    return t;
+  }
   t.kind = random_kind(rng, limits.flat_probability);
   t.angle = rng.uniform(0.0, 2.0 * kPi);
   t.phase = rng.uniform(0.0, 2.0 * kPi);
@@ -200,6 +247,7 @@ torch::Tensor evaluate_texture(const ProceduralTexture& t, const torch::Tensor& 
   const double s = std::sin(t.angle);
   const auto ur = u * c - v * s;  // S (broadcast of u and v)
   const auto vr = u * s + v * c;
+  if (t.kind == PatternKind::Photo) return photo_value(t, ur, vr).clamp_(0.0, 255.0);
   const auto pattern = pattern_value(t, ur, vr);  // S
   const auto options = pattern.options();
   const auto a = colour_column(t.colour_a, pattern.dim(), options);

@@ -9,6 +9,7 @@
 
 #include <torch/torch.h>
 
+#include "mlg_stereo/training/texture_bank.hpp"
 #include "scene_random.hpp"
 
 namespace mlg_stereo {
@@ -24,7 +25,7 @@ struct NoiseField {
   int64_t channels = 1;
 };
 
-enum class PatternKind { Flat, Noise, Stripes, Checker, Blobs };
+enum class PatternKind { Flat, Noise, Stripes, Checker, Blobs, Photo };
 
 struct ProceduralTexture {
   PatternKind kind = PatternKind::Flat;
@@ -38,12 +39,21 @@ struct ProceduralTexture {
   double colour_noise_amplitude = 0;             // grey levels
   NoiseField pattern_noise;                      // 1 channel
   NoiseField colour_noise;                       // 3 channels
+  // Photo: an image of the texture bank, sampled bilinearly (a continuous function, so both views agree) and
+  // mirrored beyond its borders. One texel spans photo_scale px of the surface.
+  torch::Tensor photo;  // [1, 3, h, w] float, 0..255, on the generator's device
+  double photo_scale = 1;
+  std::array<double, 2> photo_offset{};  // texel coordinates of the surface origin
+  std::array<double, 3> photo_gain{1, 1, 1};
+  double photo_contrast = 1;  // < 1 pulls the photo towards its mean: weakly textured real surfaces
 };
 
 struct TextureLimits {
   double min_wavelength = 4.5;  // px: finest noise octave and narrowest stripe period
   double min_edge_width = 2.0;  // px: 10-90 % width of stripe, checker and blob edges
   double flat_probability = 0.1;
+  const TextureBank* photos = nullptr;  // used with photo_probability when it holds images
+  double photo_probability = 0;
 };
 
 // Draws a texture; lattices come from `generator` (CPU), scalar parameters from `rng`.

@@ -10,6 +10,8 @@ std::string GeneratedSamples::describe() const {
   std::ostringstream s;
   s << "generated scenes " << o.width << "x" << o.height << ", disparity " << o.min_disparity << ".."
     << o.max_disparity << " px";
+  if (o.ground_probability > 0.0) s << ", realistic mix";
+  if (o.photos) s << ", photo textures from " << o.photos->source;
   return s.str();
 }
 

@@ -34,6 +34,15 @@ void validate(const SceneGeneratorOptions& o) {
   require(o.gamma_min > 0.0 && o.gamma_max >= o.gamma_min, "need 0 < gamma_min <= gamma_max");
   require(o.noise_sigma_max >= 0.0 && o.blur_sigma_max >= 0.0, "noise and blur sigmas must be >= 0");
   require(o.occlusion_tolerance >= 0.0, "occlusion_tolerance must be >= 0");
+  for (const double p : {o.photo_probability, o.ground_probability, o.far_background_probability,
+                         o.range_variation_probability, o.low_light_probability, o.grey_probability})
+    require(p >= 0.0 && p <= 1.0, "probabilities must be in [0, 1]");
+  if (o.photos) {
+    for (const auto& image : o.photos->images)
+      require(image.dim() == 3 && image.size(0) == 3 && image.size(1) >= 16 && image.size(2) >= 16 &&
+                  image.scalar_type() == torch::kByte,
+              "texture bank images must be [3, H >= 16, W >= 16] uint8");
+  }
 }
 
 training_detail::LayerLimits layer_limits(const SceneGeneratorOptions& o) {
@@ -53,6 +62,9 @@ training_detail::LayerLimits layer_limits(const SceneGeneratorOptions& o) {
   l.texture.min_wavelength = o.min_texture_wavelength;
   l.texture.min_edge_width = o.min_edge_width;
   l.texture.flat_probability = o.textureless_probability;
+  l.texture.photos = o.photos.get();
+  l.texture.photo_probability = o.photo_probability;
+  l.far_background_probability = o.far_background_probability;
   return l;
 }
 
@@ -171,18 +183,19 @@ torch::Tensor gaussian_blur(const torch::Tensor& image, double sigma) {
 }
 
 // Camera response of one view: gamma, gain with colour balance, optional blur, sensor noise. [3, H, W].
+// `darkness` (<= 1) scales the light of both views alike; dark scenes get the stronger noise of a high gain.
 torch::Tensor apply_photometric(const torch::Tensor& image, SceneRandom& rng, at::Generator& generator,
-                                const SceneGeneratorOptions& o) {
+                                const SceneGeneratorOptions& o, double darkness) {
   const double gamma = rng.uniform(o.gamma_min, o.gamma_max);
   const double gain = rng.uniform(o.gain_min, o.gain_max);
   std::vector<double> gains(3);
   for (auto& g : gains) g = gain * (1.0 + rng.symmetric(o.colour_balance));
   const bool blur = o.blur_sigma_max > 0.0 && rng.chance(o.blur_probability);
   const double blur_sigma = rng.uniform(0.25, 1.0) * o.blur_sigma_max;
-  const double noise_sigma = rng.uniform(0.0, o.noise_sigma_max);
+  const double noise_sigma = rng.uniform(0.0, o.noise_sigma_max) * (darkness < 1.0 ? 2.5 : 1.0);
 
   const auto gain_column = torch::tensor(gains, image.options()).view({3, 1, 1});
-  auto out = (image / 255.0).clamp_min(0.0).pow(gamma) * 255.0 * gain_column;
+  auto out = (image / 255.0).clamp_min(0.0).pow(gamma) * (255.0 * darkness) * gain_column;
   if (blur) out = gaussian_blur(out, blur_sigma);
   if (noise_sigma > 0.0) {
     // Drawn on the CPU generator for determinism, then moved to the target device.
@@ -192,6 +205,19 @@ torch::Tensor apply_photometric(const torch::Tensor& image, SceneRandom& rng, at
 }
 
 }  // namespace
+
+SceneGeneratorOptions realistic_scene_options(SceneGeneratorOptions o) {
+  o.photo_probability = 0.7;
+  o.ground_probability = 0.35;
+  o.far_background_probability = 0.3;
+  o.range_variation_probability = 0.5;
+  o.low_light_probability = 0.12;
+  o.grey_probability = 0.2;
+  o.min_layers = 4;
+  o.max_layers = 16;
+  o.thin_probability = 0.2;
+  return o;
+}
 
 SceneGenerator::SceneGenerator(SceneGeneratorOptions options, uint64_t seed) : options_(options), seed_(seed) {
   validate(options_);
@@ -203,11 +229,18 @@ StereoSample SceneGenerator::sample(uint64_t index) const {
   torch::NoGradGuard no_grad;
   SceneRandom rng(training_detail::mix64(seed_ ^ training_detail::mix64(index + 0x632BE59BD9B4E019ull)));
   auto generator = at::detail::createCPUGenerator(rng.next_u64());
-  const auto limits = layer_limits(options_);
+  auto limits = layer_limits(options_);
   const auto& device = options_.device;
+  // Each draw below happens only when its feature is on, so classic scenes keep their random sequence.
+  if (options_.range_variation_probability > 0.0 && rng.chance(options_.range_variation_probability)) {
+    const double range = options_.max_disparity - options_.min_disparity;
+    limits.max_disparity = options_.min_disparity + range * rng.log_uniform(0.15, 1.0);
+  }
 
   std::vector<SceneLayer> layers;
   layers.push_back(training_detail::random_background(rng, generator, limits, device));
+  if (options_.ground_probability > 0.0 && rng.chance(options_.ground_probability))
+    layers.push_back(training_detail::random_ground(rng, generator, limits, layers[0].surface.max, device));
   const int64_t count = rng.integer(options_.min_layers, options_.max_layers);
   for (int64_t i = 0; i < count; ++i)
     layers.push_back(training_detail::random_foreground(rng, generator, limits, layers[0].surface.d0, device));
@@ -220,8 +253,16 @@ StereoSample SceneGenerator::sample(uint64_t index) const {
   sample.left = left.colour;
   sample.right = right.colour;
   if (options_.photometric) {
-    sample.left = apply_photometric(sample.left, rng, generator, options_);
-    sample.right = apply_photometric(sample.right, rng, generator, options_);
+    const bool dark = options_.low_light_probability > 0.0 && rng.chance(options_.low_light_probability);
+    const double darkness = dark ? rng.uniform(0.1, 0.35) : 1.0;
+    sample.left = apply_photometric(sample.left, rng, generator, options_, darkness);
+    sample.right = apply_photometric(sample.right, rng, generator, options_, darkness);
+  }
+  if (options_.grey_probability > 0.0 && rng.chance(options_.grey_probability)) {
+    // Rec. 601 luma, the same for both views.
+    const auto weights = torch::tensor({0.299, 0.587, 0.114}, sample.left.options()).view({3, 1, 1});
+    sample.left = (sample.left * weights).sum(0, true).expand({3, -1, -1}).contiguous();
+    sample.right = (sample.right * weights).sum(0, true).expand({3, -1, -1}).contiguous();
   }
   sample.disparity = left.disparity.unsqueeze(0);
   sample.surface = left.label.unsqueeze(0);

@@ -244,10 +244,42 @@ SceneLayer random_background(SceneRandom& rng, at::Generator& generator, const L
     kind = SurfaceKind::Slanted;
   }
   const double range = limits.max_disparity - limits.min_disparity;
-  const double d0 = limits.min_disparity + rng.uniform(0.0, 0.3) * range;
+  const bool far = limits.far_background_probability > 0.0 && rng.chance(limits.far_background_probability);
+  const double d0 = limits.min_disparity + rng.uniform(0.0, far ? 0.03 : 0.3) * range;
   layer.surface = random_surface(rng, kind, d0, shape, limits);
   layer.texture =
       random_texture(rng, generator, texture_limits_for(layer.surface, layer.shape, limits), device);
+  return layer;
+}
+
+SceneLayer random_ground(SceneRandom& rng, at::Generator& generator, const LayerLimits& limits, double horizon_d,
+                         const torch::Device& device) {
+  SceneLayer layer;
+  const auto w = static_cast<double>(limits.width);
+  const auto h = static_cast<double>(limits.height);
+  const double horizon = rng.uniform(0.15, 0.7) * h;
+  // Starts at the back plane's far end (at most mid-range, so that it always rises) and ends in front of it.
+  const double start_d = std::min(horizon_d, 0.5 * limits.max_disparity);
+  const double bottom_d = std::max(start_d + rng.uniform(0.3, 1.0) * (limits.max_disparity - start_d),
+                                   std::min(limits.max_disparity, horizon_d + 1.0));
+  auto& shape = layer.shape;
+  // A slightly rolled band from the horizon to below the last row, wide enough for every right-view source.
+  shape.kind = ShapeKind::Bar;
+  shape.angle = rng.symmetric(0.03);
+  shape.xc = 0.5 * (w - 1.0 + limits.max_disparity);
+  shape.ra = shape.xc + 2.0;
+  // Deep enough that the roll never lifts the band's lower edge into the image at either end.
+  shape.rb = 0.5 * (h - horizon) + shape.ra * std::abs(std::sin(shape.angle)) + 4.0;
+  shape.yc = horizon + shape.rb;
+  finish_extent(shape);
+  DisparitySurface& s = layer.surface;
+  s.xc = shape.xc;
+  s.yc = shape.yc;
+  s.c = (bottom_d - start_d) / std::max(1.0, h - horizon);
+  s.b = rng.symmetric(0.02);
+  s.d0 = start_d + s.c * (shape.yc - horizon);
+  constrain_surface(s, shape.ex, shape.ey, limits);
+  layer.texture = random_texture(rng, generator, texture_limits_for(layer.surface, layer.shape, limits), device);
   return layer;
 }
 

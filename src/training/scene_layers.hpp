@@ -58,11 +58,17 @@ struct LayerLimits {
   bool slanted = true, curved = true, thin = true;
   double slanted_probability = 0.5, curved_probability = 0.2, thin_probability = 0.15;
   TextureLimits texture;
+  double far_background_probability = 0;
 };
 
 // The back plane covers every point either view can see; its disparity lies in the lower part of the range.
 SceneLayer random_background(SceneRandom& rng, at::Generator& generator, const LayerLimits& limits,
                              const torch::Device& device);
+// A ground plane below a random horizon: disparity at most the back plane's largest there (and at most
+// mid-range), growing linearly towards the bottom row, where it is in front of the back plane: a road or floor
+// seen by a level camera.
+SceneLayer random_ground(SceneRandom& rng, at::Generator& generator, const LayerLimits& limits, double horizon_d,
+                         const torch::Device& device);
 // A foreground layer with disparity in [min_d0, max_disparity].
 SceneLayer random_foreground(SceneRandom& rng, at::Generator& generator, const LayerLimits& limits, double min_d0,
                              const torch::Device& device);

@@ -51,6 +51,8 @@ void for_each_field(TrainerOptions& o, Visitor&& v) {
   v("scene_min_disparity", o.scene_min_disparity);
   v("scene_max_disparity", o.scene_max_disparity);
   v("datasets", o.datasets);
+  v("scene_realistic", o.scene_realistic);
+  v("scene_textures", o.scene_textures);
 }
 
 struct Writer {

@@ -79,18 +79,19 @@ class LazyAndReconfigure(unittest.TestCase):
         v = self.diag.wait_for(lambda v, m: v.get('iterations') == '8' and v.get('max_disparity') == '96', 10)
         self.assertIsNotNone(v, 'diagnostics must report the settings in effect: %s' % self.diag.values())
 
-        cfg = client.update_configuration({'max_disparity': 100})  # not a multiple of 32
-        self.assertEqual(cfg['max_disparity'], 96)
-        v = self.diag.wait_for(lambda v, m: 'max_disparity 100' in v.get('reconfigure adjustments', ''), 10)
-        self.assertIsNotNone(v, 'the rounding must be reported')
+        cfg = client.update_configuration({'max_disparity': 100})  # input pixels: stands as given
+        self.assertEqual(cfg['max_disparity'], 100)
+        pair, out = u.publish_until(self.inputs, self.pair, disparity, timeout=20)
+        self.assertIsNotNone(out)
+        self.assertAlmostEqual(out.max_disparity, 112.0, places=3, msg='SGBM searches the next multiple of 16')
 
         cfg = client.update_configuration({'max_disparity': 5000, 'iterations': 1000})  # beyond the cfg range
-        self.assertEqual((cfg['max_disparity'], cfg['iterations']), (768, 64))
+        self.assertEqual((cfg['max_disparity'], cfg['iterations']), (3072, 64))
         v = self.diag.wait_for(lambda v, m: 'iterations = 1000' in v.get('reconfigure adjustments', ''), 10)
         self.assertIsNotNone(v, 'a run-time value beyond the .cfg range must be reported: %s' % self.diag.values())
         notes = v['reconfigure adjustments']
         self.assertIn('stereo_depth/iterations = 1000 is outside [1, 64]; using 64', notes)
-        self.assertIn('stereo_depth/max_disparity = 5000 is outside [32, 768]; using 768', notes)
+        self.assertIn('stereo_depth/max_disparity = 5000 is outside [16, 3072]; using 3072', notes)
         client.update_configuration({'max_disparity': 64})
         pair, out = u.publish_until(self.inputs, self.pair, disparity, timeout=20)
         self.assertAlmostEqual(out.max_disparity, 64.0, places=3)

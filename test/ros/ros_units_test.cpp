@@ -5,7 +5,9 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <thread>
+#include <vector>
 
 #include <boost/make_shared.hpp>
 #include <sensor_msgs/point_cloud2_iterator.h>
@@ -94,7 +96,6 @@ TEST(CameraValidation, NamesTopicAndReasonOfEachFault) {
       {"fx", [](Pair& p) { p.rc.P[0] = 120; }, kTopics.right_info, "fx"},
       {"fy", [](Pair& p) { p.rc.P[5] = 120; }, kTopics.right_info, "fy"},
       {"cy", [](Pair& p) { p.rc.P[6] = 31; }, kTopics.right_info, "cy"},
-      {"frame", [](Pair& p) { p.rc.header.frame_id = "right"; }, kTopics.right_info, "frame"},
       {"baseline", [](Pair& p) { p.rc.P[3] = 10; }, kTopics.right_info, "baseline"},
       {"encoding pair", [](Pair& p) { p.ri = image(64, 48, "rgb8"); }, kTopics.right_image, "encoding_pair"},
   };
@@ -107,6 +108,17 @@ TEST(CameraValidation, NamesTopicAndReasonOfEachFault) {
     EXPECT_EQ(r.code, c.code) << c.what << ": " << r.reason;
     EXPECT_FALSE(r.reason.empty()) << c.what;
   }
+}
+
+// ZED- and RealSense-style drivers: each camera in its own optical frame. Accepted with a warning.
+TEST(CameraValidation, SeparateRightOpticalFrameIsAcceptedWithAWarning) {
+  Pair p;
+  p.rc.header.frame_id = "cam_right_optical";
+  const ms::InputCheck r = p.check();
+  EXPECT_TRUE(r.ok) << r.reason;
+  EXPECT_NE(r.warning.find("cam_right_optical"), std::string::npos) << r.warning;
+  EXPECT_NE(r.warning.find("ignored"), std::string::npos) << r.warning;
+  EXPECT_TRUE(Pair().check().warning.empty());
 }
 
 TEST(MessageConversion, ConvertsEveryEncodingToMatcherTypes) {
@@ -208,18 +220,52 @@ TEST(MessageConversion, MessagesConvertBackToTheirValues) {
   EXPECT_THROW(ms::cloud_from_msg(xyz_only, &p2, &c2), std::invalid_argument);
 }
 
-TEST(FrameSettings, MaxDisparitySnapsToMultiplesOf32AndReports) {
-  EXPECT_EQ(ms::snap_max_disparity(100), 96);
-  EXPECT_EQ(ms::snap_max_disparity(10), 32);
-  EXPECT_EQ(ms::snap_max_disparity(5000), 768);
+TEST(FrameSettings, RangeInInputPixelsIsKeptAndOutOfRangeValuesReported) {
   ms::FrameSettings s;
-  s.max_disparity = 100;
+  s.max_disparity = 100;  // input pixels: any value in range stands as given
   s.iterations = 99;
   std::vector<std::string> notes;
-  const ms::FrameSettings out = ms::sanitize_settings(s, &notes);
-  EXPECT_EQ(out.max_disparity, 96);
+  ms::FrameSettings out = ms::sanitize_settings(s, &notes);
+  EXPECT_EQ(out.max_disparity, 100);
   EXPECT_EQ(out.iterations, 64);
-  EXPECT_EQ(notes.size(), 2u);
+  EXPECT_EQ(notes.size(), 1u);
+  s.iterations = 8;
+  s.max_disparity = 5000;
+  notes.clear();
+  EXPECT_EQ(ms::sanitize_settings(s, &notes).max_disparity, 3072);
+  EXPECT_EQ(notes.size(), 1u);
+}
+
+TEST(FrameSettings, ImpossibleDepthWindowIsRefusedAndThePreviousOneKept) {
+  ms::FrameSettings previous;
+  previous.min_depth = 0.5;
+  previous.max_depth = 20.0;
+  ms::FrameSettings s = previous;
+  s.min_depth = 30.0;  // above max_depth: no pixel could ever be valid
+  std::vector<std::string> notes;
+  const ms::FrameSettings out = ms::sanitize_settings(s, &notes, previous);
+  EXPECT_DOUBLE_EQ(out.min_depth, 0.5);
+  EXPECT_DOUBLE_EQ(out.max_depth, 20.0);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("refused"), std::string::npos) << notes[0];
+  s.min_depth = s.max_depth = 20.0;  // equal: refused too
+  EXPECT_DOUBLE_EQ(ms::sanitize_settings(s, &notes, previous).min_depth, 0.5);
+  s.min_depth = 1.0;  // a valid window is taken as given
+  notes.clear();
+  EXPECT_DOUBLE_EQ(ms::sanitize_settings(s, &notes, previous).min_depth, 1.0);
+  EXPECT_TRUE(notes.empty());
+}
+
+TEST(FrameSettings, InputScaleZeroMeansAutomaticOthersAreClamped) {
+  ms::FrameSettings s;
+  std::vector<std::string> notes;
+  EXPECT_EQ(ms::sanitize_settings(s, &notes).input_scale, 0.0);  // the default: automatic
+  EXPECT_TRUE(notes.empty());
+  s.input_scale = 0.05;
+  EXPECT_DOUBLE_EQ(ms::sanitize_settings(s, &notes).input_scale, 0.1);
+  s.input_scale = std::nan("");
+  EXPECT_DOUBLE_EQ(ms::sanitize_settings(s, &notes).input_scale, 0.1);
+  EXPECT_EQ(notes.size(), 1u);  // NaN is replaced silently by the smallest scale
 }
 
 TEST(InferenceWorker, NewestFrameWinsAndStaleOnesAreCounted) {
@@ -278,7 +324,7 @@ TEST(DepthPipeline, InputScaleRescalesDisparityAndAppliesCxOffsetOnce) {
   FakeMatcher matcher(12.0f);  // at half resolution: d_raw = 24 input pixels
   ms::FrameSettings s;
   s.input_scale = 0.5;
-  s.max_disparity = 64;
+  s.max_disparity = 128;  // input pixels: 64 matched
   ms::OutputDemand demand{true, true, true, true};
   const cv::Mat left(60, 80, CV_8UC1, cv::Scalar(0)), right = left.clone();
   const ms::DepthProducts p = ms::compute_depth_products(matcher, left, right, calib, s, demand);
@@ -312,4 +358,51 @@ TEST(DepthPipeline, ConfidenceThresholdAndDepthLimitsInvalidate) {
   EXPECT_TRUE(std::isnan(ms::compute_depth_products(matcher, left, right, calib, s, demand).disparity.at<float>(5, 50)));
   s.max_depth = 2.0;
   EXPECT_FLOAT_EQ(ms::compute_depth_products(matcher, left, right, calib, s, demand).depth.at<float>(5, 50), 1.0f);
+}
+
+// A matcher whose disparity is given per column: a scene with near, far, infinitely far and unmatched pixels.
+class ColumnMatcher : public mlg_stereo::StereoMatcher {
+ public:
+  explicit ColumnMatcher(std::vector<float> columns) : columns_(std::move(columns)) {}
+  std::string name() const override { return "columns"; }
+  mlg_stereo::MatchResult match(const cv::Mat& left, const cv::Mat&, const mlg_stereo::MatchOptions& o) override {
+    mlg_stereo::MatchResult r;
+    r.disparity = cv::Mat(left.size(), CV_32FC1);
+    for (int x = 0; x < left.cols; ++x) r.disparity.col(x).setTo(columns_[static_cast<size_t>(x) % columns_.size()]);
+    r.max_disparity_used = o.max_disparity;
+    return r;
+  }
+
+ private:
+  std::vector<float> columns_;
+};
+
+TEST(DepthPipeline, Rep117InfinitiesForFarAndNearNaNForNoMatch) {
+  mlg_stereo::StereoCalibration calib;
+  calib.fx = calib.fy = 100;
+  calib.cx_left = calib.cx_right = 40;
+  calib.cy = 30;
+  calib.baseline_m = 0.1;  // Z = 10 / d
+  // Columns 20..24: d = 10 (1 m), 1 (10 m, beyond max), 0 (infinity), 50 (0.2 m, below min), NaN (no match).
+  ColumnMatcher matcher({10.0f, 1.0f, 0.0f, 50.0f, std::nanf("")});
+  ms::FrameSettings s;
+  s.input_scale = 1.0;
+  s.min_depth = 0.5;
+  s.max_depth = 5.0;
+  const cv::Mat left(60, 80, CV_8UC1, cv::Scalar(0)), right = left.clone();
+  ms::OutputDemand demand{true, true, true, false};
+  const ms::DepthProducts p = ms::compute_depth_products(matcher, left, right, calib, s, demand, true);
+  const float inf = std::numeric_limits<float>::infinity();
+  EXPECT_FLOAT_EQ(p.depth.at<float>(5, 60), 1.0f);   // x = 60: d 10
+  EXPECT_EQ(p.depth.at<float>(5, 61), inf);          // 10 m > max_depth
+  EXPECT_EQ(p.depth.at<float>(5, 62), inf);          // zero disparity
+  EXPECT_EQ(p.depth.at<float>(5, 63), -inf);         // 0.2 m < min_depth
+  EXPECT_TRUE(std::isnan(p.depth.at<float>(5, 64)));  // no match
+  for (int x = 61; x <= 64; ++x) {
+    EXPECT_TRUE(std::isnan(p.disparity.at<float>(5, x))) << x;  // no depth value: no disparity either
+    EXPECT_TRUE(std::isnan(p.points.at<cv::Vec3f>(5, x)[2])) << x;  // and no point
+    EXPECT_EQ(p.confidence.at<float>(5, x), 0.0f) << x;
+  }
+  const ms::DepthProducts nan_only = ms::compute_depth_products(matcher, left, right, calib, s, demand, false);
+  for (int x = 61; x <= 64; ++x) EXPECT_TRUE(std::isnan(nan_only.depth.at<float>(5, x))) << x;
 }

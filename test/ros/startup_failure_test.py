@@ -51,6 +51,7 @@ class StartupFailure(unittest.TestCase):
         v = diag.wait_for(lambda v, m: 'not running' in m, 20)
         self.assertIsNotNone(v, 'the failed nodelet must say so in /diagnostics')
         self.assertIn('/nonexistent/mlg_missing.safetensors', diag.message)
+        self.assertEqual(diag.level, 2, 'a model that fails to load is an ERROR in diagnostics')
 
 
 if __name__ == '__main__':

@@ -143,12 +143,12 @@ class SyntheticGeometry(unittest.TestCase):
 
     def test_5_input_scale_keeps_input_resolution_and_calibration(self):
         client = dynamic_reconfigure.client.Client(NS + '/stereo_depth', timeout=20)
-        client.update_configuration({'input_scale': 0.5, 'max_disparity': 32})
+        client.update_configuration({'input_scale': 0.5, 'max_disparity': 64})
         try:
             self.pair, left, outs = self.run_case(20, 80.0, 80.0)
             dmsg = outs['disparity']
             self.assertEqual((dmsg.image.width, dmsg.image.height), (W, H))
-            self.assertAlmostEqual(dmsg.max_disparity, 64.0, places=3)  # 32 matcher px x W_in / W_net
+            self.assertAlmostEqual(dmsg.max_disparity, 64.0, places=3)  # 64 input px = 32 matcher px x W_in / W_net
             self.assertAlmostEqual(dmsg.delta_d, 2.0 / 16, places=6)
             d = u.disparity_array(dmsg)
             valid = d >= dmsg.min_disparity

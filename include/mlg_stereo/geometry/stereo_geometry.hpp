@@ -25,11 +25,15 @@ struct StereoCalibration {
 struct DepthLimits {
   double min_depth_m = 0.0;   // depth below this -> invalid
   double max_depth_m = 1e9;   // depth above this -> invalid
+  // REP 117 values instead of NaN for the two informative cases: +Inf beyond max_depth or at zero disparity
+  // (nothing within range: free space), -Inf below min_depth (too close). No match stays NaN.
+  bool rep117 = false;
 };
 
 // disparity: CV_32FC1 raw disparity d_raw = x_l - x_r (NaN = invalid). Returns CV_32FC1 depth Z in metres
 // along the optical axis, Z = fx * B / (d_raw - doffs); NaN where d_raw - doffs <= 0, where x - d_raw < 0
-// (the matching pixel lies outside the right image) or outside the limits.
+// (the matching pixel lies outside the right image) or outside the limits (with limits.rep117: +Inf where
+// d_raw - doffs <= 0 or Z > max_depth_m, -Inf where Z < min_depth_m).
 cv::Mat disparity_to_depth(const cv::Mat& disparity, const StereoCalibration& calib, const DepthLimits& limits = {});
 
 // Organised point cloud: CV_32FC3 (X, Y, Z) in metres in the left optical frame; NaN where depth is invalid.

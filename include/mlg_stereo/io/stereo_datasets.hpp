@@ -8,6 +8,8 @@
 //    mask0nocc.png (255 = non-occluded with GT)}.
 //  - KITTI 2012 (image_0, image_1, disp_occ, disp_noc) and 2015 (image_2, image_3, disp_occ_0, disp_noc_0):
 //    <root>[/training|/testing]/<folder>/<id>_10.png, 16-bit disparity / 256, 0 unknown.
+//  - Sequences without ground truth ("sequence"): Karlsruhe's <root>/I1_<id>.png, I2_<id>.png (name <id>), or
+//    <root>/left/<file> with <root>/right/<file> (name: the file's stem).
 // Ground truth and masks are optional per pair (test splits, image-only copies): the sample then has them empty.
 #pragma once
 
@@ -18,9 +20,9 @@
 
 namespace mlg_stereo {
 
-enum class StereoDatasetKind { Middlebury2001, SceneFlow, MiddEval3, Kitti2012, Kitti2015, Eth3dTwoView };
+enum class StereoDatasetKind { Middlebury2001, SceneFlow, MiddEval3, Kitti2012, Kitti2015, Eth3dTwoView, Sequence };
 
-// "middlebury2001", "sceneflow", "middeval3", "kitti2012", "kitti2015", "eth3d"; parse throws
+// "middlebury2001", "sceneflow", "middeval3", "kitti2012", "kitti2015", "eth3d", "sequence"; parse throws
 // std::invalid_argument listing these for anything else.
 StereoDatasetKind parse_stereo_dataset_kind(const std::string& name);
 std::string to_string(StereoDatasetKind kind);

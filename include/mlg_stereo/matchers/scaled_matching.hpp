@@ -11,11 +11,20 @@ namespace mlg_stereo {
 // The size images are matched at for a given scale, clamped to (0, 1] (at least 1 x 1).
 cv::Size matching_size(const cv::Size& input, double scale);
 
+// The input_scale value that asks for the automatic choice.
+constexpr double kAutomaticScale = 0.0;
+
+// The scale at which a range of `max_disparity` input px fits a model trained for `trained_max_disparity`
+// px: min(1, trained / requested); 1 when the backend has no trained range (0) or the request is <= 0.
+double automatic_scale(int max_disparity, int trained_max_disparity);
+
 struct ScaledMatch {
   // At input size: disparity in input pixels (NaN = no estimate), confidence in [0, 1] or empty.
   MatchResult result;
   double scale_back = 1.0;          // W_in / W_matched, applied to the matcher's disparity
   double max_disparity_used = 0.0;  // the searched range in input pixels
+  double scale = 1.0;               // the scale that ran (matched width / input width, before rounding)
+  bool automatic = false;           // chosen by automatic_scale
 };
 
 // Resizes left and right (area averaging) to matching_size(scale), matches, and brings disparity and
@@ -24,5 +33,11 @@ struct ScaledMatch {
 // "match", "match/<stage>". Throws what the matcher throws.
 ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                            const MatchOptions& options, double scale);
+
+// As match_at_scale, but options.max_disparity is in input pixels (as stereo_image_proc's range) and scale
+// may be kAutomaticScale: automatic_scale(range, matcher.trained_max_disparity()). The matched range is the
+// input range times the matched/input width ratio, rounded up.
+ScaledMatch match_input_range(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
+                              const MatchOptions& options, double scale);
 
 }  // namespace mlg_stereo

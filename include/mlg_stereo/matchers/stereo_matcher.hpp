@@ -41,6 +41,9 @@ class StereoMatcher {
   // left, right: CV_8UC1, CV_8UC3 (BGR), CV_16UC1 or CV_8UC4 (BGRA), same size. Throws std::invalid_argument
   // on inputs it cannot use, std::runtime_error on failures of the backend.
   virtual MatchResult match(const cv::Mat& left, const cv::Mat& right, const MatchOptions& options) = 0;
+  // Largest disparity (matched px) the backend was trained for; 0 when it has no such limit (SGBM) or its
+  // model file does not say. What the automatic input scale fits the requested range into.
+  virtual int trained_max_disparity() const { return 0; }
 };
 
 // Builds the backend named by spec.backend. Throws std::runtime_error naming the file or value at fault, so

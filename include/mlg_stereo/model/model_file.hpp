@@ -13,6 +13,9 @@ namespace mlg_stereo {
 constexpr const char* kMetaFormat = "format";              // "mlg_stereo"
 constexpr const char* kMetaFormatVersion = "format_version";  // "1"
 constexpr const char* kMetaConfig = "config";              // model_config_to_json()
+// Largest disparity (px at the network's input) of the training scenes: what input_scale "auto" fits the
+// requested range into. Absent in files written before it existed.
+constexpr const char* kMetaTrainedMaxDisparity = "trained_max_disparity";
 
 // A model with random weights (seeded, so runs are reproducible).
 MlgStereo create_model(const ModelConfig& config, uint64_t seed = 0);

@@ -1,5 +1,6 @@
-// Sizes of one MLG-Stereo network. Everything here is fixed per checkpoint (it changes weight shapes), except
-// the entries marked "free", which may differ between a checkpoint and a run. architecture.md sections 1 and 8.
+// Sizes of one MLG-Stereo network (design sections 1 and 8; docs/architecture.md), stored in every model
+// file. The entries marked "free" set no weight shape: a checkpoint's weights load under any value of them.
+// Every other field is fixed per checkpoint: it sets weight shapes or what the weights were trained to compute.
 #pragma once
 
 #include <array>
@@ -46,7 +47,7 @@ struct ModelConfig {
   int64_t attention_heads = 8;
   int64_t mlp_ratio = 4;
   int64_t num_bab = 3;
-  int64_t lsa_window = 8;     // free in principle
+  int64_t lsa_window = 8;     // free (no weight depends on it), though the weights were trained at one window
   int64_t gsa_ratio = 8;      // sub-sampling conv kernel
   int64_t context_dim = 64;   // Cctx, left features concatenated into LSA/GSA queries and keys
   // LGRU
@@ -54,13 +55,14 @@ struct ModelConfig {
   int64_t radius = 4;
   int64_t levels = 2;
   bool gru_context_bias = true;  // paper's c_z, c_r, c_h biases; false = Selective-IGEV's concatenation
-  // IGEV's fixed widths, free here so a lighter CPU model can narrow them (files without them get these).
+  // IGEV's fixed widths, configurable here so a lighter CPU model can narrow them (fixed per checkpoint: they
+  // set weight shapes; files written before these fields existed get IGEV's values).
   int64_t motion_dim = 128;        // motion encoder output: motion_dim - 1 features + the disparity
   int64_t motion_branch_dim = 64;  // its correlation and disparity paths
   int64_t head_dim = 256;          // disparity head's hidden width
-  // Training
-  int64_t trainable_last_blocks = 3;  // ceil(depth / 4)
-  int64_t max_disparity_train = 192;
+  // Training (free: no weight shape depends on them)
+  int64_t trainable_last_blocks = 3;  // ceil(depth / 4): the default of train's --backbone-blocks
+  int64_t max_disparity_train = 192;  // parsed and validated, not read by the trainer or the matchers
 
   // Width of the lookup result: levels * (groups + 1) * (2R + 1) = 162 by default.
   int64_t lookup_channels() const { return levels * (groups + 1) * (2 * radius + 1); }

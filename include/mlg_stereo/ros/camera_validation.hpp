@@ -20,6 +20,9 @@ struct InputCheck {
   std::string topic;              // the input at fault
   std::string code;               // short key of the fault, for per-fault log throttling
   std::string reason;             // what is wrong, for the log
+  // Set when ok but something is unusual and harmless, e.g. a right frame_id that differs from the left one
+  // (ZED and RealSense drivers publish each camera in its own optical frame); the node says it once.
+  std::string warning;
 };
 
 InputCheck check_stereo_inputs(const sensor_msgs::Image& left_image, const sensor_msgs::CameraInfo& left_info,

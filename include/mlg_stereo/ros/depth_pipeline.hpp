@@ -29,11 +29,13 @@ struct DepthProducts {
   // CV_32FC1 in the DisparityImage convention d = x_l - x_r - (cx_l - cx_r), NaN = invalid. A pixel is valid
   // exactly where `depth` is, so disparity, depth and points agree pixel for pixel.
   cv::Mat disparity;
-  cv::Mat depth;       // CV_32FC1 metres along optical Z, NaN = invalid
+  cv::Mat depth;       // CV_32FC1 metres along optical Z; NaN no match, and with REP 117 +Inf far, -Inf near
   cv::Mat points;      // CV_32FC3 metres, left optical frame (only when demanded)
   cv::Mat confidence;  // CV_32FC1 in [0, 1]; 1/0 validity when the backend has no confidence
   double scale_back = 1.0;           // W_in / W_net, applied to the matcher's disparity
   double max_disparity_used = 0.0;   // upper end of the searched raw range, input pixels
+  double scale = 1.0;                // the matching scale that ran
+  bool automatic_scale = false;      // chosen to fit the model's trained range (input_scale 0)
   int iterations_used = 0;
   std::map<std::string, double> stage_ms;
 };
@@ -42,7 +44,7 @@ struct DepthProducts {
 // resolution, so the published camera_info is the input's). Throws what the matcher throws.
 DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                                      const StereoCalibration& calib, const FrameSettings& settings,
-                                     const OutputDemand& demand);
+                                     const OutputDemand& demand, bool rep117_depth = true);
 
 }  // namespace stereo_node
 }  // namespace mlg_stereo

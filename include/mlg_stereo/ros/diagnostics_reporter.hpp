@@ -23,6 +23,8 @@ namespace stereo_node {
 struct FrameReport {
   FrameSettings settings;              // the snapshot the frame was computed with
   double max_disparity_used = 0;       // input pixels
+  double scale = 1;                    // matching scale that ran
+  bool automatic_scale = false;
   int iterations_used = 0;
   OutputDemand published;
   std::map<std::string, double> stage_ms;
@@ -54,6 +56,7 @@ class DiagnosticsReporter {
   double rate_hz(const ros::WallTime& now) const;
 
   mutable std::mutex mutex_;
+  std::mutex publish_mutex_;  // serialises publish_now (the timer thread and the node's threads)
   ModelInfo model_;
   std::string failure_;
   std::function<std::uint64_t()> dropped_;

@@ -10,8 +10,8 @@ namespace stereo_node {
 
 struct FrameSettings {
   int iterations = 32;                // refinement iterations of iterative matchers, 1..64
-  int max_disparity = 192;            // search range in matcher-input pixels, multiple of 32 in [32, 768]
-  double input_scale = 1.0;           // resize before matching, (0, 1]
+  int max_disparity = 256;            // search range in input-image pixels, [16, 3072]
+  double input_scale = 0.0;           // resize before matching, [0.1, 1], or 0 = automatic (kAutomaticScale)
   double min_depth = 0.0;             // metres
   double max_depth = 1000.0;          // metres
   double confidence_threshold = 0.0;  // [0, 1]
@@ -19,11 +19,10 @@ struct FrameSettings {
   double points_max_rate = 0.0;       // Hz, 0 = every frame
 };
 
-// Nearest multiple of 32 within [32, 768].
-int snap_max_disparity(int requested);
-
 // `requested` brought into range; every value changed is described in *notes (for the log and diagnostics).
-FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std::string>* notes);
+// A depth window that cannot work (min_depth >= max_depth) is refused as a whole: the previous window stays.
+FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std::string>* notes,
+                                const FrameSettings& previous = FrameSettings());
 
 }  // namespace stereo_node
 }  // namespace mlg_stereo

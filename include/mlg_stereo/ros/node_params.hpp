@@ -17,6 +17,7 @@ struct StaticParams {
   double approximate_sync_max_interval = 0;  // seconds, 0 = the policy's default (unbounded)
   std::string image_transport = "raw";
   std::string depth_encoding = "32FC1";      // 32FC1 (metres, NaN) | 16UC1 (millimetres, 0)
+  bool depth_rep117 = true;                  // 32FC1: +Inf far, -Inf near, NaN no match; false: NaN only
   double sync_warning_timeout = 5.0;         // seconds without a synchronized set before explaining why
   int warmup_width = 320;                    // size of the dummy pair matched once at start
   int warmup_height = 256;

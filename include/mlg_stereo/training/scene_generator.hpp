@@ -10,8 +10,11 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 
 #include <torch/torch.h>
+
+#include "mlg_stereo/training/texture_bank.hpp"
 
 namespace mlg_stereo {
 
@@ -47,10 +50,24 @@ struct SceneGeneratorOptions {
   double blur_probability = 0.3;
   double blur_sigma_max = 0.8;  // px, Gaussian
 
+  // Closer to real scenes (all off by default, so the classic scenes stay as they were;
+  // realistic_scene_options() turns them on).
+  std::shared_ptr<const TextureBank> photos;  // photographs as textures, with photo_probability per surface
+  double photo_probability = 0;
+  double ground_probability = 0;           // a ground plane whose disparity grows towards the bottom row
+  double far_background_probability = 0;   // back plane within 3 % of the range above min_disparity (sky)
+  double range_variation_probability = 0;  // the scene's largest disparity log-uniform in [0.15, 1] x max
+  double low_light_probability = 0;        // both views 3-10x darker with strong sensor noise
+  double grey_probability = 0;             // both views grey (monochrome cameras)
+
   // A left pixel is occluded when another surface is in front of it by more than this (px) at x - d.
   double occlusion_tolerance = 0.01;
   torch::Device device = torch::kCPU;
 };
+
+// The realistic mix used to train the shipped model: photo textures (when `photos` holds images), ground
+// planes, far backgrounds, varied disparity ranges, low light, grey views and more objects.
+SceneGeneratorOptions realistic_scene_options(SceneGeneratorOptions base);
 
 struct StereoSample {
   torch::Tensor left;       // [3, H, W] float, RGB in [0, 255]

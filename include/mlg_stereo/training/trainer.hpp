@@ -38,6 +38,8 @@ struct TrainerOptions {
   int64_t scene_height = 160, scene_width = 320;
   double scene_min_disparity = 0.5, scene_max_disparity = 64;
   std::vector<std::string> datasets;  // "KIND:ROOT" entries mixed with the generated scenes (need OpenCV)
+  bool scene_realistic = false;       // realistic_scene_options() for the generated scenes
+  std::vector<std::string> scene_textures;  // photo texture folders (need OpenCV; with scene_realistic)
 };
 
 std::string trainer_options_to_json(const TrainerOptions& options);

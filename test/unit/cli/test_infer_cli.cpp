@@ -133,8 +133,8 @@ TEST_F(Cli, BadValuesExitOne) {
   expect_failure(run_cli(sgbm() + " --iters 0"), 1, "--iters");
   expect_failure(run_cli(sgbm() + " --iters 65"), 1, "--iters");
   expect_failure(run_cli(sgbm() + " --iters many"), 1, "--iters");
-  expect_failure(run_cli("infer --backend sgbm " + pair() + " --out x --max-disp 33"), 1, "--max-disp");
-  expect_failure(run_cli("infer --backend sgbm " + pair() + " --out x --max-disp 800"), 1, "--max-disp");
+  expect_failure(run_cli("infer --backend sgbm " + pair() + " --out x --max-disp 5000"), 1, "--max-disp");
+  expect_failure(run_cli("infer --backend sgbm " + pair() + " --out x --max-disp 64px"), 1, "--max-disp");
   expect_failure(run_cli("infer --backend sgbm " + pair() + " --out x --max-disp 0"), 1, "--max-disp");
   expect_failure(run_cli(sgbm() + " --backend bm"), 2, "--backend");  // given twice
   expect_failure(run_cli("infer --backend bm " + pair() + " --out x"), 1, "--backend");
@@ -144,13 +144,14 @@ TEST_F(Cli, BadValuesExitOne) {
   expect_failure(run_cli(sgbm() + " --fx 500 --baseline 0 --cx 64 --cy 48"), 1, "--baseline");
   expect_failure(run_cli(sgbm() + " --scale 0"), 1, "--scale");
   expect_failure(run_cli(sgbm() + " --scale 1.5"), 1, "--scale");
+  expect_failure(run_cli(sgbm() + " --scale automatic"), 1, "--scale");
 }
 
 TEST_F(Cli, InferAtHalfScaleWritesInputSizeInInputPixels) {
   // The 9 px shift is 4.5 px at half size; the written disparity is back in input pixels.
   const CliResult r = run_cli(sgbm() + " --scale 0.5");
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_NE(r.output.find("matching 128x96 at 64x48"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("matched at 64x48 (scale 0.500)"), std::string::npos) << r.output;
   const cv::Mat png = cv::imread(file("out/disparity.png"), cv::IMREAD_UNCHANGED);
   ASSERT_EQ(png.size(), cv::Size(128, 96));
   EXPECT_NEAR(png.at<std::uint16_t>(48, 90), 9 * 256, 256);

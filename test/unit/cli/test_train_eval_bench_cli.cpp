@@ -118,6 +118,33 @@ TEST_F(ToolCli, EvalSgbmOnMiddlebury2001CountsHolesAsErrors) {
   EXPECT_TRUE(fs::exists(out + "/error_maps/sgbm/venus_disparity.png"));
 }
 
+// Generated scenes written by `scenes` read back as a MiddEval3 tree with exact ground truth (SGBM on them
+// is mostly right), and a sequence without ground truth gets the photometric measures.
+TEST_F(ToolCli, ScenesEvaluateWithTruthAndSequencesWithout) {
+  const auto scenes = file("scenes");
+  auto r = run_cli("scenes --out " + scenes + " --count 2 --size 160x96 --max-disp 24 --seed 5");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"im0.png", "im1.png", "disp0GT.pfm", "mask0nocc.png"})
+    EXPECT_TRUE(fs::exists(scenes + "/scene_001/" + f)) << f;
+  r = run_cli("eval --dataset middeval3 --root " + scenes + " --backend sgbm --max-disp 32 --out " + file("ev"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = mlg_stereo::load_json_file(file("ev") + "/results.json");
+  // Ground truth read back upside down or shifted would put SGBM near the range mean (about 8 px) off.
+  EXPECT_LT(j.at("backends").at("sgbm").at("mean_nonocc").at("epe").as_number(), 3.0);
+  // The same images as a sequence: no ground truth, so photometric error and left-right consistency.
+  fs::create_directories(file("seq/left"));
+  fs::create_directories(file("seq/right"));
+  fs::copy_file(scenes + "/scene_000/im0.png", file("seq/left/a.png"));
+  fs::copy_file(scenes + "/scene_000/im1.png", file("seq/right/a.png"));
+  r = run_cli("eval --dataset sequence --root " + file("seq") + " --backend sgbm --max-disp 32 --out " + file("ev2"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("## Pairs without ground truth"), std::string::npos) << r.output;
+  const auto pair = mlg_stereo::load_json_file(file("ev2") + "/results.json").at("backends").at("sgbm").at("pairs").as_array().at(0);
+  EXPECT_LT(pair.at("photometric_error").as_number(), 20.0);
+  EXPECT_GT(pair.at("lr_consistency").as_number(), 30.0);
+  EXPECT_EQ(run_cli("scenes --out " + scenes + " --textures " + file("nowhere")).code, 2);  // needs --realistic
+}
+
 TEST_F(ToolCli, EvalRunsBackendsSideBySideAndRejectsBadValues) {
   const auto root = middlebury2001();
   if (root.empty()) GTEST_SKIP() << "../shared/data/middlebury2001 is absent (fresh clone): no real pairs to evaluate";
@@ -174,6 +201,9 @@ TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
   const auto bad = run_cli("bench --size 12x12");
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.output.find("--size"), std::string::npos) << bad.output;
+  const auto trailing = run_cli("bench --size 640x480px");  // not silently read as 640x480
+  EXPECT_EQ(trailing.code, 1);
+  EXPECT_NE(trailing.output.find("640x480px"), std::string::npos) << trailing.output;
   EXPECT_EQ(run_cli("bench --precision bf16").code, 1);
 }
 

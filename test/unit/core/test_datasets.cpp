@@ -200,9 +200,32 @@ TEST(StereoDatasets, ErrorsNameTheFile) {
   EXPECT_NE(message_of([&] { read_stereo_sample(entries[0]); }).find("im1.png"), std::string::npos);
 }
 
+TEST(StereoDatasets, SequencesInBothLayouts) {
+  ScratchDir dir;
+  const cv::Mat grey(4, 6, CV_8UC1, cv::Scalar(40));
+  fs::create_directories(dir.path() / "k");
+  for (const char* f : {"I1_000001.png", "I2_000001.png", "I1_000000.png", "I2_000000.png", "I1_000002.png"})
+    write_image(dir.file(std::string("k/") + f), grey);  // frame 2 has no right image: left out
+  const auto k = list_stereo_dataset(StereoDatasetKind::Sequence, dir.file("k"));
+  ASSERT_EQ(k.size(), 2u);
+  EXPECT_EQ(k[0].name, "000000");
+  EXPECT_EQ(fs::path(k[1].right).filename(), "I2_000001.png");
+  EXPECT_TRUE(read_stereo_sample(k[0]).disparity.empty());
+  fs::create_directories(dir.path() / "lr" / "left");
+  fs::create_directories(dir.path() / "lr" / "right");
+  write_image(dir.file("lr/left/50.jpg"), grey);
+  write_image(dir.file("lr/right/50.jpg"), grey);
+  const auto lr = list_stereo_dataset(StereoDatasetKind::Sequence, dir.file("lr"));
+  ASSERT_EQ(lr.size(), 1u);
+  EXPECT_EQ(lr[0].name, "50");
+  fs::create_directories(dir.path() / "empty");
+  EXPECT_THROW(list_stereo_dataset(StereoDatasetKind::Sequence, dir.file("empty")), std::runtime_error);
+}
+
 TEST(StereoDatasets, KindNamesRoundTrip) {
   for (const auto kind : {StereoDatasetKind::Middlebury2001, StereoDatasetKind::SceneFlow, StereoDatasetKind::MiddEval3,
-                          StereoDatasetKind::Kitti2012, StereoDatasetKind::Kitti2015, StereoDatasetKind::Eth3dTwoView})
+                          StereoDatasetKind::Kitti2012, StereoDatasetKind::Kitti2015, StereoDatasetKind::Eth3dTwoView,
+                          StereoDatasetKind::Sequence})
     EXPECT_EQ(parse_stereo_dataset_kind(to_string(kind)), kind);
   EXPECT_THROW(parse_stereo_dataset_kind("kitti"), std::invalid_argument);
 }

@@ -68,6 +68,56 @@ TEST(ScaledMatching, HalfScaleGivesInputSizeAndInputPixels) {
   EXPECT_EQ(matching_size(cv::Size(64, 48), 2.0), cv::Size(64, 48));  // never enlarged
 }
 
+// A matcher that reports a trained range and records what it was asked for.
+class RangeRecorder : public StereoMatcher {
+ public:
+  explicit RangeRecorder(int trained) : trained_(trained) {}
+  std::string name() const override { return "recorder"; }
+  int trained_max_disparity() const override { return trained_; }
+  MatchResult match(const cv::Mat& left, const cv::Mat&, const MatchOptions& options) override {
+    asked = options.max_disparity;
+    width = left.cols;
+    MatchResult r;
+    r.disparity = cv::Mat(left.size(), CV_32FC1, cv::Scalar(1.0f));
+    r.max_disparity_used = options.max_disparity;
+    return r;
+  }
+  int asked = 0, width = 0;
+
+ private:
+  int trained_;
+};
+
+TEST(ScaledMatching, AutomaticScaleFitsTheRequestedRangeIntoTheTrainedOne) {
+  EXPECT_DOUBLE_EQ(automatic_scale(256, 160), 0.625);
+  EXPECT_DOUBLE_EQ(automatic_scale(100, 160), 1.0);  // fits already: never enlarged
+  EXPECT_DOUBLE_EQ(automatic_scale(256, 0), 1.0);    // no trained range (SGBM, older files)
+  const cv::Mat image(100, 400, CV_8UC1, cv::Scalar(7));
+  MatchOptions options;
+  options.max_disparity = 256;  // input pixels
+  RangeRecorder trained(128);
+  const ScaledMatch a = match_input_range(trained, image, image, options, kAutomaticScale);
+  EXPECT_TRUE(a.automatic);
+  EXPECT_DOUBLE_EQ(a.scale, 0.5);
+  EXPECT_EQ(trained.width, 200);
+  EXPECT_EQ(trained.asked, 128);  // 256 input px at half width
+  EXPECT_DOUBLE_EQ(a.max_disparity_used, 256.0);
+  EXPECT_FLOAT_EQ(a.result.disparity.at<float>(0, 0), 2.0f);  // back in input pixels
+  // An explicit scale wins over the trained range.
+  const ScaledMatch b = match_input_range(trained, image, image, options, 1.0);
+  EXPECT_FALSE(b.automatic);
+  EXPECT_EQ(trained.width, 400);
+  EXPECT_EQ(trained.asked, 256);
+  // A range that does not divide evenly is rounded up, never down.
+  options.max_disparity = 100;
+  match_input_range(trained, image, image, options, 0.3);
+  EXPECT_EQ(trained.width, 120);
+  EXPECT_EQ(trained.asked, 30);
+  options.max_disparity = 101;
+  match_input_range(trained, image, image, options, 0.3);
+  EXPECT_EQ(trained.asked, 31);
+}
+
 TEST(Sgbm, AcceptsColourAndSixteenBitInputs) {
   cv::Mat left, right;
   test::make_shifted_pair(160, 120, 5, CV_8UC3, left, right);

@@ -1,6 +1,8 @@
 // Scene generator: the right view is an exact re-rendering (warping it by the ground truth gives the left view
 // back on visible pixels), occlusions are marked, samples are deterministic and disparities stay in range.
+#include <algorithm>
 #include <chrono>
+#include <memory>
 #include <ctime>
 #include <iostream>
 #include <utility>
@@ -126,6 +128,85 @@ TEST(SceneGenerator, WarpingWithDefaultTexturesIsClose) {
     EXPECT_LT(mean, 1.0f) << "sample " << i;
     EXPECT_GT(within_3, 0.95f) << "sample " << i;
   }
+}
+
+// A bank of smooth random photos ([3, H, W] uint8): bilinear sampling of a band-limited image, so the warp
+// check below has the same accuracy as for the procedural textures.
+std::shared_ptr<const TextureBank> smooth_photo_bank(int count) {
+  auto bank = std::make_shared<TextureBank>();
+  torch::manual_seed(3);
+  for (int i = 0; i < count; ++i) {
+    auto small = torch::rand({1, 3, 12, 16}) * 255.0;
+    auto photo = torch::nn::functional::interpolate(
+        small, torch::nn::functional::InterpolateFuncOptions().size(std::vector<int64_t>{96, 128})
+                   .mode(torch::kBilinear).align_corners(true));
+    bank->images.push_back(photo.squeeze(0).round().clamp(0, 255).to(torch::kByte));
+  }
+  return bank;
+}
+
+SceneGeneratorOptions realistic_exact_options() {
+  auto o = realistic_scene_options(exact_options());
+  o.photos = smooth_photo_bank(4);
+  o.low_light_probability = 0.0;  // photometric is off anyway; grey views would still be exact
+  return o;
+}
+
+TEST(SceneGenerator, RealisticScenesWithPhotosStayExactReRenderings) {
+  SceneGenerator generator(realistic_exact_options(), 21);
+  for (uint64_t i = 0; i < 6; ++i) {
+    const auto [mean, within_3] = warp_error(generator.sample(i));
+    EXPECT_LT(mean, 1.0f) << "sample " << i;
+    EXPECT_GT(within_3, 0.99f) << "sample " << i;
+  }
+}
+
+// The ground plane: its surface's disparity increases row by row towards the bottom of the image.
+TEST(SceneGenerator, GroundPlaneDisparityGrowsTowardsTheBottom) {
+  auto o = realistic_exact_options();
+  o.ground_probability = 1.0;
+  o.min_layers = o.max_layers = 0;
+  o.range_variation_probability = 0.0;
+  SceneGenerator generator(o, 4);
+  for (uint64_t i = 0; i < 4; ++i) {
+    const auto s = generator.sample(i);
+    const auto ground = s.surface[0] == 1;  // layer 1: the ground, drawn right after the back plane
+    const int64_t h = s.disparity.size(1);
+    ASSERT_TRUE(ground[h - 1].all().item<bool>()) << "sample " << i << ": the bottom row must be ground";
+    const auto column = s.disparity[0].select(1, o.width / 2);          // [H]
+    const auto on_ground = ground.select(1, o.width / 2);
+    const auto d = column.masked_select(on_ground);
+    ASSERT_GT(d.numel(), 4);
+    EXPECT_TRUE((d.slice(0, 1) > d.slice(0, 0, -1)).all().item<bool>()) << "sample " << i;
+  }
+}
+
+TEST(SceneGenerator, RealisticOptionsKeepTheRangeAndVaryIt) {
+  auto o = realistic_exact_options();
+  o.photometric = true;
+  o.grey_probability = 1.0;
+  SceneGenerator generator(o, 8);
+  double smallest_max = o.max_disparity;
+  for (uint64_t i = 0; i < 8; ++i) {
+    const auto s = generator.sample(i);
+    EXPECT_GE(s.disparity.min().item<float>(), o.min_disparity - 1e-4);
+    EXPECT_LE(s.disparity.max().item<float>(), o.max_disparity + 1e-4);
+    smallest_max = std::min<double>(smallest_max, s.disparity.max().item<float>());
+    EXPECT_TRUE(torch::equal(s.left[0], s.left[1]) && torch::equal(s.left[1], s.left[2])) << "grey views";
+  }
+  EXPECT_LT(smallest_max, 0.8 * o.max_disparity) << "some scenes must use a smaller range";
+}
+
+TEST(SceneGenerator, RejectsMalformedPhotoBanks) {
+  auto o = exact_options();
+  auto bank = std::make_shared<TextureBank>();
+  bank->images.push_back(torch::zeros({3, 8, 8}, torch::kByte));  // too small
+  o.photos = bank;
+  o.photo_probability = 0.5;
+  EXPECT_THROW(SceneGenerator(o, 0), std::invalid_argument);
+  o.photos.reset();
+  o.ground_probability = 1.5;
+  EXPECT_THROW(SceneGenerator(o, 0), std::invalid_argument);
 }
 
 TEST(SceneGenerator, OccludedPixelsAreMarked) {
