@@ -24,16 +24,18 @@ if(MLG_STEREO_WITH_ROS)
 endif()
 
 set(MLG_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter)
-# Directories searched at run time for config/ and models/ (source tree first, then the install prefix),
-# separated by colons (a semicolon would split the CMake list).
-set(MLG_SHARE_DIRS "${CMAKE_CURRENT_SOURCE_DIR}:${CMAKE_INSTALL_PREFIX}/share/mlg_stereo")
+# config/ and models/ are found beside the running binary (common/share_paths); the source tree only serves
+# binaries that lie inside this build folder.
+set(MLG_SHARE_DIRS "${CMAKE_CURRENT_SOURCE_DIR}:${CMAKE_INSTALL_PREFIX}/share/mlg_stereo")  # TEMP-LOCAL-BUILD
+set_source_files_properties(src/common/share_paths.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON COMPILE_DEFINITIONS
+  "MLG_SOURCE_DIR_FOR_DATA=\"${CMAKE_CURRENT_SOURCE_DIR}\";MLG_BUILD_DIR_FOR_DATA=\"${CMAKE_BINARY_DIR}\"")
 
 function(mlg_library name)
   cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
   add_library(${name} STATIC ${A_SOURCES})
   target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_compile_options(${name} PRIVATE ${MLG_WARNINGS})
-  target_compile_definitions(${name} PRIVATE "MLG_SHARE_DIRS=\"${MLG_SHARE_DIRS}\"")
+  target_compile_definitions(${name} PRIVATE "MLG_SHARE_DIRS=\"${MLG_SHARE_DIRS}\"")  # TEMP-LOCAL-BUILD
   target_link_libraries(${name} PUBLIC ${A_LIBS})
   # Parsing torch/torch.h costs ~15 s per translation unit; a precompiled header makes that once per target.
   target_precompile_headers(${name} PRIVATE <torch/torch.h>)
@@ -43,7 +45,7 @@ file(GLOB_RECURSE WEIGHTS_SOURCES CONFIGURE_DEPENDS src/common/*.cpp src/weights
 file(GLOB_RECURSE NETWORK_SOURCES CONFIGURE_DEPENDS src/network/*.cpp src/model/*.cpp src/training/*.cpp)
 
 # libtorch only: JSON, safetensors, torch.save reader, DINOv2 import, strict state-dict loading.
-mlg_library(mlg_stereo_weights SOURCES ${WEIGHTS_SOURCES} LIBS ${TORCH_LIBRARIES} Threads::Threads)
+mlg_library(mlg_stereo_weights SOURCES ${WEIGHTS_SOURCES} LIBS ${TORCH_LIBRARIES} Threads::Threads ${CMAKE_DL_LIBS})
 # libtorch only: the MLG-Stereo network modules and the model.
 mlg_library(mlg_stereo_net SOURCES ${NETWORK_SOURCES} LIBS mlg_stereo_weights)
 
@@ -88,5 +90,12 @@ if(MLG_STEREO_BUILD_TESTS)
   include(cmake/tests.cmake)
 endif()
 
-install(TARGETS mlg_stereo_cli RUNTIME DESTINATION bin)
+# rosrun finds the command line in catkin's package folder; without ROS it goes to bin/.
+if(MLG_WITH_ROS)
+  install(TARGETS mlg_stereo_cli RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+else()
+  install(TARGETS mlg_stereo_cli RUNTIME DESTINATION bin)
+endif()
+# The shipped models and configurations (training runs live elsewhere and are not installed), the .cfg.
 install(DIRECTORY config models DESTINATION share/mlg_stereo)
+install(FILES cfg/StereoDepth.cfg DESTINATION share/mlg_stereo/cfg)

@@ -35,7 +35,10 @@
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>python3-numpy</test_depend>
   <test_depend>python3-opencv</test_depend>
+  <test_depend>python3-torch</test_depend>
+  <test_depend>libgmock-dev</test_depend>
   <test_depend>rosbag</test_depend>
+  <test_depend>depth_image_proc</test_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>

@@ -17,7 +17,6 @@ find_package(catkin REQUIRED COMPONENTS ${MLG_ROS_COMPONENTS})
 generate_dynamic_reconfigure_options(cfg/StereoDepth.cfg)
 
 catkin_package(
-  INCLUDE_DIRS include
   LIBRARIES mlg_stereo_nodelet
   CATKIN_DEPENDS ${MLG_ROS_COMPONENTS})
 

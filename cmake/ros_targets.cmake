@@ -33,7 +33,7 @@ mlg_ros_executable(depth_snapshot src/ros/depth_snapshot.cpp mlg_stereo_nodelet)
 target_include_directories(stereo_pair_publisher SYSTEM PRIVATE ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 
 install(TARGETS mlg_stereo_nodelet LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
-install(DIRECTORY include/mlg_stereo/ros DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION}/mlg_stereo)
+# No headers are installed: the ROS headers need the core's, and the product is the nodelet, not a C++ API.
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(DIRECTORY launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
@@ -52,6 +52,15 @@ if(CATKIN_ENABLE_TESTING)
   foreach(t synthetic_geometry bad_input lazy_reconfigure mlg_plumbing mlg_geometry startup_failure bag_replay)
     add_rostest(test/ros/${t}.test DEPENDENCIES ${MLG_ROSTEST_DEPS})
   endforeach()
+  # A consumer nobody here wrote: Debian's depth_image_proc nodelets (libdepth-image-proc-dev has their
+  # plugin description) on our depth.
+  if(EXISTS /usr/share/depth_image_proc/nodelet_plugins.xml)
+    add_rostest(test/ros/depth_image_proc_consumer.test DEPENDENCIES ${MLG_ROSTEST_DEPS})
+  else()
+    message(STATUS "rostest depth_image_proc_consumer skipped: apt-get install libdepth-image-proc-dev")
+  endif()
+  # The installed tree, moved away from the build: command line and node run on the installed model.
+  add_test(NAME install_tree COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test/install/check_install.sh ${CMAKE_BINARY_DIR})
   # demo.launch on the real Aloe pair that opencv-doc ships (scripts/install_deps.sh installs it).
   set(MLG_ALOE_LEFT /usr/share/doc/opencv-doc/examples/data/aloeL.jpg)
   if(EXISTS ${MLG_ALOE_LEFT})

@@ -46,3 +46,10 @@ if(CLI_TESTS)
   add_dependencies(test_cli mlg_stereo_cli)
   target_compile_definitions(test_cli PRIVATE MLG_CLI_PATH="$<TARGET_FILE:mlg_stereo_cli>")
 endif()
+
+# The GPU check script's CPU path (tiny configuration, small sizes, this build), so that it cannot rot
+# between the times a GPU machine runs it in full.
+add_test(NAME gpu_check_cpu
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/gpu_check.sh --device cpu --quick --skip-build
+          --build ${CMAKE_BINARY_DIR} --out ${CMAKE_BINARY_DIR}/gpu_check_cpu)
+set_tests_properties(gpu_check_cpu PROPERTIES PASS_REGULAR_EXPRESSION "wrote .*gpu_check.md")

@@ -33,10 +33,10 @@ if [ ! -f out/demo/cloud.ply ]; then
   exit 1
 fi
 
-# 2. The command line on the same pair. The shipped model (tiny) was trained on disparities up to 48 px; Aloe
-#    reaches 211 px, so it is matched at half size (outputs stay at full size), as demo.launch does.
+# 2. The command line on the same pair, with its defaults: a range of 256 input pixels, matched at the scale
+#    that fits the shipped model's trained range (outputs stay at full size); SGBM searches the same range.
 bin=$(find build -type f -name mlg_stereo -perm -u+x | head -n 1)
 calib=(--fx 3740 --baseline 0.16 --cx 641 --cx-right 911 --cy 555)  # as demo.launch
-"$bin" infer --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --scale 0.5 --out out/aloe_mlg
-"$bin" infer --backend sgbm --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --max-disp 256 --out out/aloe_sgbm
+"$bin" infer --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --out out/aloe_mlg
+"$bin" infer --backend sgbm --left "$data/aloeL.jpg" --right "$data/aloeR.jpg" "${calib[@]}" --out out/aloe_sgbm
 echo "Results: out/demo/ (the node: disparity.pfm, disparity_color.png, depth.pfm, cloud.ply), out/aloe_mlg/, out/aloe_sgbm/"

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs every Debian package the build, the tests and the demo need (Debian 12 bookworm, as root).
+# Installs every Debian package the build, the tests and the demo need (Debian 12 bookworm), as root or as a
+# user with sudo; package.xml declares the same dependencies by their ROS names.
 set -euo pipefail
 SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
 export DEBIAN_FRONTEND=noninteractive
@@ -7,12 +8,13 @@ $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends \
   build-essential cmake pkg-config git \
   libtorch-dev libopenblas0-pthread python3-torch \
-  libopencv-dev libeigen3-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev \
+  libopencv-dev libgtest-dev libgmock-dev \
   catkin libroscpp-dev libnodeletlib-dev libnodelet-dev libnodeletlib-tools libcv-bridge-dev \
-  libimage-transport-dev libmessage-filters-dev libimage-geometry-dev libstereo-msgs-dev \
-  libdynamic-reconfigure-config-init-mutex-dev libdiagnostic-updater-dev librosbag-dev \
+  libimage-transport-dev libmessage-filters-dev libstereo-msgs-dev \
+  libdynamic-reconfigure-config-init-mutex-dev libdiagnostic-updater-dev \
   ros-core python3-rostest librostest-dev python3-sensor-msgs python3-rosbag python3-dynamic-reconfigure \
-  ros-stereo-image-proc python3-numpy python3-opencv \
-  rosbash python3-stereo-msgs python3-diagnostic-msgs opencv-doc >/dev/null
-# rosbash: rosrun; python3-stereo-msgs, python3-diagnostic-msgs: the rostest nodes; opencv-doc: the demo's
+  python3-numpy python3-opencv \
+  rosbash python3-stereo-msgs python3-diagnostic-msgs opencv-doc libdepth-image-proc-dev >/dev/null
+# libdepth-image-proc-dev: depth_image_proc's nodelets (with their plugin description), a consumer of our
+# depth in the tests. rosbash: rosrun; python3-stereo-msgs, python3-diagnostic-msgs: the rostest nodes; opencv-doc: the demo's
 # sample pair (aloeL.jpg/aloeR.jpg). rviz (optional, large) only for demo.launch/replay.launch rviz:=true.

@@ -36,7 +36,8 @@ const cli::ArgParser& parser() {
       {"dataset", "KIND", "middlebury2001 | middeval3 | sceneflow | kitti2012 | kitti2015 | eth3d | sequence (required)"},
       {"root", "DIR", "dataset folder (required)"},
       {"backend", "LIST", "comma-separated backends run side by side (default mlg,sgbm)"},
-      {"model", "FILE", "mlg weights (default: the shipped model); torchscript: the .pt file"},
+      {"model", "FILE", "mlg weights (default: the shipped model), or a comma-separated list: one mlg column per "
+                        "file, named mlg:<file stem>; torchscript: the .pt file"},
       {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
       {"iters", "N", "refinement iterations, 1..64 (default 32)"},
       {"max-disp", "D", "disparity range in input-image pixels, 1..3072 (default 256)"},
@@ -97,8 +98,9 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   s.backends = split(a.value("backend", "mlg,sgbm"));
   if (s.backends.empty()) throw ValueError("--backend: no backend named");
   for (const auto& b : s.backends) {
-    if (b != "mlg" && b != "sgbm" && b != "torchscript") {
-      throw ValueError("--backend: unknown backend '" + b + "' (allowed: mlg, sgbm, torchscript)");
+    const auto& known = matcher_backends();
+    if (std::find(known.begin(), known.end(), b) == known.end()) {
+      throw ValueError("--backend: unknown backend '" + b + "' (allowed: " + matcher_backends_text() + ")");
     }
   }
   s.pairs = split(a.value("pairs"));
@@ -152,7 +154,8 @@ struct PairResult {
 };
 
 struct BackendResult {
-  std::string backend, label;
+  std::string backend, label;  // backend: the column name ("sgbm", "mlg" or "mlg:<model stem>")
+  std::string kind, model;     // what create_matcher gets: mlg | sgbm | torchscript, and the model file
   std::vector<PairResult> pairs;
   MetricsAccumulator all, nonocc;
   explicit BackendResult(bool holes) : all(holes), nonocc(holes) {}
@@ -285,9 +288,9 @@ PhotometricMetrics score_without_truth(StereoMatcher& matcher, const EvalSetting
 
 void evaluate_backend(const EvalSettings& s, const std::vector<StereoDatasetEntry>& entries, BackendResult& r) {
   MatcherSpec spec = s.spec;
-  spec.backend = r.backend;
-  if (r.backend != "mlg") spec.config.clear();
-  if (r.backend == "sgbm") spec.model.clear();
+  spec.backend = r.kind;
+  spec.model = r.model;
+  if (r.kind != "mlg") spec.config.clear();
   const auto matcher = create_matcher(spec);
   r.label = matcher->name();
   for (const auto& entry : entries) {
@@ -352,10 +355,18 @@ int run(const EvalSettings& s) {
   const auto entries = select_pairs(s);
   std::vector<BackendResult> results;
   for (const auto& backend : s.backends) {
-    std::cerr << "evaluating " << backend << " on " << entries.size() << " " << to_string(s.kind) << " pairs\n";
-    results.emplace_back(s.holes_are_errors);
-    results.back().backend = backend;
-    evaluate_backend(s, entries, results.back());
+    // Several mlg model files: one column each, so that models are compared in one run on the same pairs.
+    const auto models = split(s.spec.model);
+    const bool several = backend == "mlg" && models.size() > 1;
+    for (const auto& model : several ? models : std::vector<std::string>{backend == "sgbm" ? "" : s.spec.model}) {
+      results.emplace_back(s.holes_are_errors);
+      BackendResult& r = results.back();
+      r.kind = backend;
+      r.model = model;
+      r.backend = several ? "mlg:" + fs::path(model).stem().string() : backend;
+      std::cerr << "evaluating " << r.backend << " on " << entries.size() << " " << to_string(s.kind) << " pairs\n";
+      evaluate_backend(s, entries, r);
+    }
   }
   std::string md = "# " + to_string(s.kind) + " (" + s.root + "), " + std::to_string(s.options.iterations) +
                    " iterations, max disparity " + std::to_string(s.options.max_disparity) + " input px, scale " +

@@ -137,7 +137,7 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.left = a.value("left");
   s.right = a.value("right");
   s.out_dir = a.value("out");
-  s.spec.backend = one_of(a, "backend", "mlg", {"mlg", "sgbm", "torchscript"});
+  s.spec.backend = one_of(a, "backend", "mlg", matcher_backends());
   s.spec.device = device_value(a);
   s.spec.precision = one_of(a, "precision", "fp32", {"fp32", "fp16", "bf16"});
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);

@@ -6,15 +6,26 @@
 #include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/matchers/torchscript_matcher.hpp"
-#include "mlg_stereo/network/model_config.hpp"
+#include "mlg_stereo/common/share_paths.hpp"
 
 namespace mlg_stereo {
+
+const std::vector<std::string>& matcher_backends() {
+  static const std::vector<std::string> names{"mlg", "sgbm", "torchscript"};
+  return names;
+}
+
+std::string matcher_backends_text() {
+  std::string text;
+  for (const auto& n : matcher_backends()) text += (text.empty() ? "" : ", ") + n;
+  return text;
+}
 
 std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec) {
   if (spec.backend == "mlg") return create_mlg_matcher(spec);
   if (spec.backend == "sgbm") return create_sgbm_matcher(spec);
   if (spec.backend == "torchscript") return create_torchscript_matcher(spec);
-  throw std::runtime_error("unknown matcher backend '" + spec.backend + "' (allowed: mlg, sgbm, torchscript)");
+  throw std::runtime_error("unknown matcher backend '" + spec.backend + "' (allowed: " + matcher_backends_text() + ")");
 }
 
 std::string find_default_model(std::string* searched) {

@@ -1,6 +1,7 @@
 #include "mlg_stereo/matchers/mlg_matcher.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <iostream>
 #include <stdexcept>
@@ -80,6 +81,23 @@ class MlgMatcher : public StereoMatcher {
     // The cost volumes work in steps of 32 input pixels: round the range up, within the network's 32..768.
     settings.max_disparity = std::clamp((options.max_disparity + 31) / 32 * 32, 32, 768);
     validate_run_settings(settings);
+    const auto start = std::chrono::steady_clock::now();
+    auto last = start;
+    if (options.time_budget_ms > 0) {
+      // The next iteration is assumed to take as long as the last one; the stage timer has waited for the
+      // device, so on CUDA the clock sees finished work.
+      settings.stop_after = [&, budget = options.time_budget_ms](int64_t done) {
+        const auto now = std::chrono::steady_clock::now();
+        if (done == 0) {  // the refinement starts: the time of an iteration is measured from here
+          last = now;
+          return false;
+        }
+        const double elapsed = std::chrono::duration<double, std::milli>(now - start).count();
+        const double step = std::chrono::duration<double, std::milli>(now - last).count();
+        last = now;
+        return elapsed + step > budget;
+      };
+    }
 
     torch::InferenceMode guard;
     StageTimer timer(device_);
@@ -97,7 +115,7 @@ class MlgMatcher : public StereoMatcher {
     result.confidence = cv::Mat(left.rows, left.cols, CV_32FC1);
     std::memcpy(result.confidence.data, conf.data_ptr<float>(), sizeof(float) * conf.numel());
     result.max_disparity_used = static_cast<int>(out.max_disparity_used);
-    result.iterations_used = static_cast<int>(settings.iterations);
+    result.iterations_used = static_cast<int>(out.iterations_used);
     result.stage_ms = timer.stages_ms();
     return result;
   }

@@ -1,13 +1,13 @@
 #include "mlg_stereo/network/basic_conv3d.hpp"
 
+#include "mlg_stereo/network/cpu_features.hpp"
 #include "mlg_stereo/network/doubling_transposed_conv.hpp"
 
 namespace mlg_stereo {
 
 torch::Tensor fast_conv3d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
                           int64_t stride, int64_t padding) {
-  const bool gradients = torch::GradMode::is_enabled() && (x.requires_grad() || weight.requires_grad());
-  if (!x.is_cpu() || x.scalar_type() != torch::kFloat || gradients || !at::hasMKLDNN() || x.dim() != 5) {
+  if (!cpu_float_inference({x, weight}) || !at::hasMKLDNN() || x.dim() != 5) {
     return torch::conv3d(x, weight, bias, stride, padding);
   }
   return at::mkldnn_convolution(x.contiguous(), weight.contiguous(), bias, {padding, padding, padding},

@@ -1,5 +1,7 @@
 #include "mlg_stereo/network/linear_layer.hpp"
 
+#include "mlg_stereo/network/cpu_features.hpp"
+
 #include <vector>
 
 namespace mlg_stereo {
@@ -8,9 +10,7 @@ torch::Tensor apply_linear(const torch::nn::Linear& layer, const torch::Tensor& 
   const auto& weight = layer->weight;
   const int64_t in = weight.size(1), out = weight.size(0);
   const int64_t rows = x.dim() == 0 ? 0 : x.numel() / in;
-  const bool gradients = torch::GradMode::is_enabled() && (x.requires_grad() || weight.requires_grad());
-  if (!x.device().is_cpu() || x.scalar_type() != torch::kFloat || gradients || rows < kLinearConvolutionRows ||
-      x.size(-1) != in) {
+  if (!cpu_float_inference({x, weight}) || rows < kLinearConvolutionRows || x.size(-1) != in) {
     return torch::nn::functional::linear(x, weight, layer->bias);
   }
   auto image = x.contiguous().view({1, rows, 1, in}).permute({0, 3, 1, 2});  // 1 x in x rows x 1, channels last

@@ -83,12 +83,15 @@ MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::T
   if (settings.training_outputs) {
     out.initial = padding.unpad(cost_volume->upsample_initial(disparity, features.left[0], features.stem2x));
   }
+  if (settings.stop_after) settings.stop_after(0);
   for (int64_t k = 0; k < settings.iterations; ++k) {
     disparity = recurrent_unit->iterate(state, volume.combined, disparity);
     if (settings.training_outputs) {
       out.iterations.push_back(padding.unpad(recurrent_unit->upsample(state, disparity, features.stem2x)));
     }
     mark_stage(timer, "lgru_iterations");
+    out.iterations_used = k + 1;
+    if (settings.stop_after && k + 1 < settings.iterations && settings.stop_after(k + 1)) break;
   }
   out.disparity = settings.training_outputs
                       ? out.iterations.back()

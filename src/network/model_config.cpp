@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "mlg_stereo/common/json.hpp"
+#include "mlg_stereo/common/share_paths.hpp"
 
 #ifndef MLG_SHARE_DIRS
 #define MLG_SHARE_DIRS ""
@@ -88,16 +89,6 @@ void for_each_int_field(ModelConfig& c, F&& f) {
   f("max_disparity_train", c.max_disparity_train);
 }
 
-std::vector<std::string> split_dirs(const std::string& list) {
-  std::vector<std::string> out;
-  std::stringstream ss(list);
-  std::string item;
-  while (std::getline(ss, item, ':')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
 }  // namespace
 
 void ModelConfig::validate() const {
@@ -159,15 +150,6 @@ std::string model_config_to_json(const ModelConfig& config) {
   for_each_int_field(c, [&](const char* key, int64_t& field) { j[key] = field; });
   j["gru_context_bias"] = c.gru_context_bias;
   return dump_json(j, 2);
-}
-
-std::vector<std::string> share_directories() {
-  std::vector<std::string> dirs;
-  if (const char* env = std::getenv("MLG_STEREO_SHARE_DIR")) {
-    for (auto& d : split_dirs(env)) dirs.push_back(d);
-  }
-  for (auto& d : split_dirs(MLG_SHARE_DIRS)) dirs.push_back(d);
-  return dirs;
 }
 
 std::vector<std::string> builtin_config_names() { return {"tiny", "tiny_fast", "vits", "vitb", "vitl", "vitg"}; }

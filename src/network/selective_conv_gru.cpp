@@ -1,5 +1,7 @@
 #include "mlg_stereo/network/selective_conv_gru.hpp"
 
+#include "mlg_stereo/network/cpu_features.hpp"
+
 namespace nn = torch::nn;
 
 namespace mlg_stereo {
@@ -23,7 +25,8 @@ ConvGruImpl::ConvGruImpl(int64_t hidden_dim, int64_t input_dim, int64_t kernel) 
 }
 
 torch::Tensor ConvGruImpl::forward(const torch::Tensor& h, const torch::Tensor& x, const GruContextBias& bias) {
-  if (!torch::GradMode::is_enabled()) return forward_split(h, x, bias);
+  // The split form is the CPU inference path; training and other devices keep the one-convolution form.
+  if (cpu_float_inference({h, x})) return forward_split(h, x, bias);
   auto hx = torch::cat({h, x}, 1);  // B x (Ch + |x|) x H x W
   auto z = torch::sigmoid(plus_bias(convz_(hx), bias.z));
   auto r = torch::sigmoid(plus_bias(convr_(hx), bias.r));

@@ -32,11 +32,12 @@ cv::Mat validity_as_confidence(const cv::Mat& disparity) {
 
 DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                                      const StereoCalibration& calib, const FrameSettings& settings,
-                                     const OutputDemand& demand, bool rep117_depth) {
+                                     const OutputDemand& demand, bool rep117_depth, double match_budget_ms) {
   DepthProducts out;
   MatchOptions options;
   options.iterations = settings.iterations;
   options.max_disparity = settings.max_disparity;
+  options.time_budget_ms = match_budget_ms;
   ScaledMatch match = match_input_range(matcher, left, right, options, settings.input_scale);
   out.scale = match.scale;
   out.automatic_scale = match.automatic;

@@ -31,6 +31,8 @@ void add_settings(diagnostic_updater::DiagnosticStatusWrapper& st, const FrameRe
   st.add("confidence_threshold", fixed(s.confidence_threshold, 3));
   st.add("point_cloud_decimation", s.point_cloud_decimation);
   st.add("points_max_rate", fixed(s.points_max_rate, 2));
+  st.add("max_latency_ms", s.max_latency_ms > 0.0 ? fixed(s.max_latency_ms, 1) : std::string("off"));
+  st.add("latency (ms, arrival to publication)", fixed(f.latency_ms, 1));
 }
 
 }  // namespace
@@ -89,6 +91,7 @@ void DiagnosticsReporter::record_frame(const FrameReport& report) {
     else it->second += kMeanWeight * (ms - it->second);
   }
   ++inferences_;
+  budget_misses_ += report.over_budget;
   published_["disparity"] += report.published.disparity;
   published_["depth"] += report.published.depth;
   published_["points2"] += report.published.points;
@@ -153,6 +156,7 @@ void DiagnosticsReporter::fill(diagnostic_updater::DiagnosticStatusWrapper& st) 
   st.add("skipped bad input", bad_inputs_);
   if (!last_bad_input_.empty()) st.add("last bad input", last_bad_input_);
   st.add("skipped without subscriber", without_subscriber_);
+  st.add("latency budget misses", budget_misses_);
   for (const auto& [output, count] : published_) st.add("published " + output, count);
   for (const auto& [stage, ms] : mean_ms_) st.add("latency " + stage + " (ms)", fixed(ms, 2));
   if (have_frame_) {

@@ -47,6 +47,7 @@ FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std:
   s.confidence_threshold = clamp_noted("confidence_threshold", s.confidence_threshold, 0.0, 1.0, notes);
   s.point_cloud_decimation = clamp_noted("point_cloud_decimation", s.point_cloud_decimation, 1, 16, notes);
   s.points_max_rate = clamp_noted("points_max_rate", s.points_max_rate, 0.0, 100.0, notes);
+  s.max_latency_ms = clamp_noted("max_latency_ms", s.max_latency_ms, 0.0, 60000.0, notes);
   return s;
 }
 

@@ -1,5 +1,7 @@
 #include "mlg_stereo/ros/node_params.hpp"
 
+#include <algorithm>
+
 namespace mlg_stereo {
 namespace stereo_node {
 
@@ -21,8 +23,9 @@ std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
   nh.param("warmup_width", p->warmup_width, 320);
   nh.param("warmup_height", p->warmup_height, 256);
 
-  if (m.backend != "mlg" && m.backend != "sgbm" && m.backend != "torchscript") {
-    return "~backend '" + m.backend + "' is not one of mlg, sgbm, torchscript";
+  const auto& backends = matcher_backends();
+  if (std::find(backends.begin(), backends.end(), m.backend) == backends.end()) {
+    return "~backend '" + m.backend + "' is not one of " + matcher_backends_text();
   }
   if (p->depth_encoding != "32FC1" && p->depth_encoding != "16UC1") {
     return "~depth_encoding '" + p->depth_encoding + "' is not 32FC1 or 16UC1";

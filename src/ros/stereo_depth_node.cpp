@@ -28,6 +28,7 @@ FrameSettings from_config(const StereoDepthConfig& c) {
   s.confidence_threshold = c.confidence_threshold;
   s.point_cloud_decimation = c.point_cloud_decimation;
   s.points_max_rate = c.points_max_rate;
+  s.max_latency_ms = c.max_latency_ms;
   return s;
 }
 
@@ -40,6 +41,7 @@ void to_config(const FrameSettings& s, StereoDepthConfig* c) {
   c->confidence_threshold = s.confidence_threshold;
   c->point_cloud_decimation = s.point_cloud_decimation;
   c->points_max_rate = s.points_max_rate;
+  c->max_latency_ms = s.max_latency_ms;
 }
 
 // A textured dummy pair: enough structure that every backend runs its full path once.
@@ -216,14 +218,29 @@ void StereoDepthNode::process(const StereoFrame& frame) {
   DepthProducts products;
   try {
     products = compute_depth_products(*matcher_, left, right, check.calibration, settings, demand,
-                                      params_.depth_rep117 && params_.depth_encoding == "32FC1");
+                                      params_.depth_rep117 && params_.depth_encoding == "32FC1",
+                                      matching_budget_ms(settings, frame));
   } catch (const std::invalid_argument& e) {
     report_bad_input(inputs_->topics().left_image, "matcher_input", e.what());
     return;
   }
+  const auto matched = Clock::now();
   publish_products(frame, check.calibration, products, demand, left, &report);
-  report.stage_ms["total"] = ms_between(start, Clock::now());
+  const auto end = Clock::now();
+  report.stage_ms["total"] = ms_between(start, end);
+  // What follows matching (geometry is inside compute_depth_products; publication here), for the next budget.
+  after_match_ms_ = ms_between(matched, end) + (products.stage_ms.count("geometry") ? products.stage_ms.at("geometry") : 0.0);
+  report.latency_ms = ms_between(frame.received, end);
+  report.over_budget = settings.max_latency_ms > 0.0 && report.latency_ms > settings.max_latency_ms;
   diagnostics_->record_frame(report);
+}
+
+// The matcher's share of the frame's budget: what is left after the time the pair waited and before what
+// publication took last time. At least a sliver, so that one iteration still runs when the budget is spent.
+double StereoDepthNode::matching_budget_ms(const FrameSettings& settings, const StereoFrame& frame) const {
+  if (settings.max_latency_ms <= 0.0) return 0.0;
+  const double left = settings.max_latency_ms - ms_between(frame.received, Clock::now()) - after_match_ms_;
+  return std::max(left, 1e-3);
 }
 
 void StereoDepthNode::publish_products(const StereoFrame& frame, const StereoCalibration& calib,

@@ -221,6 +221,7 @@ ProceduralTexture random_texture(SceneRandom& rng, at::Generator& generator, con
   t.colour_b = second_colour(rng, t.colour_a);
   switch (t.kind) {
     case PatternKind::Flat:
+    case PatternKind::Photo:  // drawn above
       break;
     case PatternKind::Noise:
       t.pattern_noise = random_noise(rng, generator, 1, rng.log_uniform(8.0, 160.0), limits.min_wavelength,

@@ -6,6 +6,7 @@ import unittest
 import numpy as np
 import rospy
 import rostest
+from rosgraph_msgs.msg import Log
 from stereo_msgs.msg import DisparityImage
 
 import stereo_test_utils as u
@@ -77,10 +78,19 @@ class BadInput(unittest.TestCase):
             p.right_info.P[6] = 40.0
         self.spoil_and_check('cy', spoil, T['right/camera_info'], 'cy of the rectified pair differ')
 
-    def test_frame_differs(self):
-        def spoil(p):
-            p.right_info.header.frame_id = 'right_optical'
-        self.spoil_and_check('frame', spoil, T['right/camera_info'], "frame_id 'right_optical'")
+    def test_separate_right_optical_frame_gives_depth(self):
+        # ZED / RealSense style: each camera in its own optical frame. Not bad input: the pair gives depth in
+        # the left frame, and the node says once, at WARN, that the right frame id is ignored.
+        def driver_pair(stamp):
+            p = self.good_pair(stamp)
+            p.right.header.frame_id = p.right_info.header.frame_id = 'cam_right_optical'
+            return p
+        pair, out = u.publish_until(self.inputs, driver_pair, self.disparity, timeout=20)
+        self.assertIsNotNone(out, 'a pair with its own right optical frame must give depth')
+        self.assertEqual(out.header.frame_id, pair.left.header.frame_id)
+        line = self.rosout.wait_for(T['right/camera_info'], "'cam_right_optical'", 'ignored', min_level=Log.WARN,
+                                    timeout=10)
+        self.assertIsNotNone(line, 'the ignored right frame id must be reported at WARN')
 
     def test_baseline_not_positive(self):
         def spoil(p):

@@ -68,6 +68,21 @@ class MlgPlumbing(unittest.TestCase):
         self.assertIsNotNone(v)
         self.assertEqual(v['iterations used by backend'], '3')
 
+        # A latency budget no frame can meet: the refinement stops after its one guaranteed iteration, and
+        # the miss is counted; without the budget all configured iterations run again.
+        client.update_configuration({'iterations': 12, 'max_latency_ms': 1.0})
+        pair, disp = u.publish_until(inputs, make, outs['disparity'], timeout=120, period=5.0)
+        self.assertIsNotNone(disp)
+        v = self.diag.wait_for(lambda v, m: v.get('iterations') == '12' and v.get('max_latency_ms') == '1.0', 10)
+        self.assertIsNotNone(v, self.diag.values())
+        self.assertEqual(v['iterations used by backend'], '1', v)
+        self.assertGreater(int(v['latency budget misses']), 0, v)
+        client.update_configuration({'max_latency_ms': 0.0})
+        pair, disp = u.publish_until(inputs, make, outs['disparity'], timeout=120, period=5.0)
+        v = self.diag.wait_for(lambda v, m: v.get('max_latency_ms') == 'off', 10)
+        self.assertIsNotNone(v, self.diag.values())
+        self.assertEqual(v['iterations used by backend'], '12', v)
+
 
 if __name__ == '__main__':
     rostest.rosrun('mlg_stereo', 'mlg_plumbing', MlgPlumbing)

@@ -5,6 +5,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -14,6 +15,9 @@ namespace mlg_stereo {
 struct MatchOptions {
   int iterations = 32;      // refinement iterations (iterative backends only), 1..64
   int max_disparity = 192;  // search range in input pixels; backends round/clamp it and report what they used
+  // Iterative backends: stop refining when the next iteration would end after this many ms from the start
+  // of match() (at least one iteration runs); 0 = no budget. iterations_used says how many ran.
+  double time_budget_ms = 0;
 };
 
 struct MatchResult {
@@ -45,6 +49,12 @@ class StereoMatcher {
   // model file does not say. What the automatic input scale fits the requested range into.
   virtual int trained_max_disparity() const { return 0; }
 };
+
+// The backend names create_matcher knows, in the order the help texts list them: the one list that the
+// command line, the node's parameter check and the factory use.
+const std::vector<std::string>& matcher_backends();
+// "mlg, sgbm, torchscript", for messages.
+std::string matcher_backends_text();
 
 // Builds the backend named by spec.backend. Throws std::runtime_error naming the file or value at fault, so
 // that a node fails at start rather than on its first frame.

@@ -3,6 +3,8 @@
 
 #include <vector>
 
+#include <functional>
+
 #include <torch/torch.h>
 
 #include "mlg_stereo/network/local_global_cost_volume.hpp"
@@ -18,6 +20,10 @@ struct RunSettings {
   int64_t iterations = 32;        // 1..64
   int64_t max_disparity = 192;    // multiple of 32 up to 768, clamped to what the width allows
   bool training_outputs = false;  // also return the upsampled initial disparity and every iteration
+  // Anytime refinement: asked with 0 just before the first iteration (the answer is ignored: one iteration
+  // always runs), then after each iteration with the number done; true ends the refinement there. Unset: all
+  // `iterations`.
+  std::function<bool(int64_t)> stop_after = nullptr;
 };
 
 struct MlgStereoOutput {
@@ -26,6 +32,7 @@ struct MlgStereoOutput {
   torch::Tensor initial;                   // training_outputs: upsampled d0, B x 1 x H0 x W0
   std::vector<torch::Tensor> iterations;   // training_outputs: each iteration upsampled, B x 1 x H0 x W0
   int64_t max_disparity_used = 0;          // 4 * D4 after clamping
+  int64_t iterations_used = 0;             // fewer than requested when stop_after ended the refinement
 };
 
 // Inputs are padded to multiples of 32 with replicate padding split evenly between the sides (IGEV's

@@ -76,7 +76,5 @@ std::vector<std::string> builtin_config_names();
 ModelConfig load_builtin_config(const std::string& name);
 ModelConfig model_config_from_json(const std::string& text, const std::string& source);
 std::string model_config_to_json(const ModelConfig& config);
-// The directories searched for config/ and models/ (MLG_STEREO_SHARE_DIR environment variable first; colon-separated lists).
-std::vector<std::string> share_directories();
 
 }  // namespace mlg_stereo

@@ -44,7 +44,8 @@ struct DepthProducts {
 // resolution, so the published camera_info is the input's). Throws what the matcher throws.
 DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                                      const StereoCalibration& calib, const FrameSettings& settings,
-                                     const OutputDemand& demand, bool rep117_depth = true);
+                                     const OutputDemand& demand, bool rep117_depth = true,
+                                     double match_budget_ms = 0.0);
 
 }  // namespace stereo_node
 }  // namespace mlg_stereo

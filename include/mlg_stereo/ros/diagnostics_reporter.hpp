@@ -29,6 +29,8 @@ struct FrameReport {
   OutputDemand published;
   std::map<std::string, double> stage_ms;
   double input_age_ms = 0;             // ros::Time::now() - stamp at publication
+  double latency_ms = 0;               // arrival of the pair to the end of publication
+  bool over_budget = false;            // latency_ms beyond max_latency_ms
 };
 
 struct ModelInfo {
@@ -56,7 +58,8 @@ class DiagnosticsReporter {
   double rate_hz(const ros::WallTime& now) const;
 
   mutable std::mutex mutex_;
-  std::mutex publish_mutex_;  // serialises publish_now (the timer thread and the node's threads)
+  std::mutex publish_mutex_;
+  std::uint64_t budget_misses_ = 0;  // serialises publish_now (the timer thread and the node's threads)
   ModelInfo model_;
   std::string failure_;
   std::function<std::uint64_t()> dropped_;

@@ -17,6 +17,7 @@ struct FrameSettings {
   double confidence_threshold = 0.0;  // [0, 1]
   int point_cloud_decimation = 1;     // >= 1
   double points_max_rate = 0.0;       // Hz, 0 = every frame
+  double max_latency_ms = 0.0;        // per-frame budget from arrival to publication, 0 = off
 };
 
 // `requested` brought into range; every value changed is described in *notes (for the log and diagnostics).

@@ -49,6 +49,7 @@ class StereoDepthNode {
   void publish_products(const StereoFrame& frame, const StereoCalibration& calib, const DepthProducts& products,
                         const OutputDemand& demand, const cv::Mat& left, FrameReport* report);
   bool take_points_slot(double max_rate);
+  double matching_budget_ms(const FrameSettings& settings, const StereoFrame& frame) const;
   void report_bad_input(const std::string& topic, const std::string& code, const std::string& reason);
   void update_input_subscription();
   void check_sync();
@@ -68,6 +69,7 @@ class StereoDepthNode {
   std::unique_ptr<SyncMonitor> sync_monitor_;
   KeyedThrottle bad_input_log_{5.0};
   std::chrono::steady_clock::time_point last_points_{};
+  double after_match_ms_ = 0.0;  // geometry and publication of the last frame (worker thread only)
   std::mutex connect_mutex_;
   std::unique_ptr<OutputPublishers> outputs_;
   std::unique_ptr<InputSubscriber> inputs_;

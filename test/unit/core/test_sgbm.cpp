@@ -118,6 +118,25 @@ TEST(ScaledMatching, AutomaticScaleFitsTheRequestedRangeIntoTheTrainedOne) {
   EXPECT_EQ(trained.asked, 31);
 }
 
+// Anytime refinement: a budget no frame can meet leaves the one guaranteed iteration, no budget runs all.
+TEST(MlgMatcher, LatencyBudgetEndsTheRefinementEarly) {
+  MatcherSpec spec;
+  spec.backend = "mlg";
+  spec.config = "tiny";  // random weights: only the iteration count matters here
+  spec.num_threads = 2;
+  const auto matcher = create_matcher(spec);
+  cv::Mat left, right;
+  test::make_shifted_pair(96, 64, 4, CV_8UC1, left, right);
+  MatchOptions options;
+  options.iterations = 5;
+  options.max_disparity = 32;
+  EXPECT_EQ(matcher->match(left, right, options).iterations_used, 5);
+  options.time_budget_ms = 1e-3;
+  EXPECT_EQ(matcher->match(left, right, options).iterations_used, 1);
+  options.time_budget_ms = 1e7;
+  EXPECT_EQ(matcher->match(left, right, options).iterations_used, 5);
+}
+
 TEST(Sgbm, AcceptsColourAndSixteenBitInputs) {
   cv::Mat left, right;
   test::make_shifted_pair(160, 120, 5, CV_8UC3, left, right);

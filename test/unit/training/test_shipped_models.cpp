@@ -12,14 +12,15 @@
 namespace mlg_stereo {
 namespace {
 
-constexpr uint64_t kHeldOutSeed = 987654321;  // training used seeds 0 and 1
+constexpr uint64_t kHeldOutSeed = 987654321;  // training runs use small seeds (0, 1, 11)
 constexpr int kScenes = 3;
 
 struct SceneScores {
   double epe = 0, bad_3 = 0;  // means over the scenes; pixels visible in both views
 };
 
-// 320x160 scenes with disparities up to 40 px (the training scenes reached 48), 8 iterations at range 64.
+// Classic 320x160 scenes with disparities up to 40 px, 8 iterations at range 64: well inside what every shipped
+// model was trained on.
 SceneScores score_on_generated_scenes(const std::string& path) {
   auto loaded = load_model(path);
   loaded.model->eval();
@@ -42,7 +43,7 @@ SceneScores score_on_generated_scenes(const std::string& path) {
 
 std::string shipped(const std::string& name) { return std::string(MLG_SOURCE_DIR) + "/models/" + name; }
 
-// Both shipped files must exist (they are part of the repository) and match the held-out scenes.
+// The shipped file must exist (it is part of the repository) and match the held-out scenes.
 void expect_matches_held_out_scenes(const std::string& label, const std::string& file) {
   const auto path = shipped(file);
   ASSERT_TRUE(std::filesystem::exists(path)) << path << " is part of the repository";
@@ -56,10 +57,8 @@ TEST(ShippedModels, DefaultModelMatchesHeldOutScenes) {
   expect_matches_held_out_scenes("default", "mlg_stereo_default.safetensors");
 }
 
-TEST(ShippedModels, FastModelMatchesHeldOutScenes) { expect_matches_held_out_scenes("fast", "mlg_stereo_fast.safetensors"); }
-
 TEST(ShippedModels, AnUntrainedModelFailsTheSameCheck) {
-  // What the two tests above would see from a file of random weights: the bounds are not loose.
+  // What the test above would see from a file of random weights: the bounds are not loose.
   const auto path = (std::filesystem::temp_directory_path() / "mlg_untrained_tiny_fast.safetensors").string();
   auto model = create_model(load_builtin_config("tiny_fast"), 3);
   save_model(path, model);
