@@ -26,7 +26,6 @@ endif()
 set(MLG_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter)
 # config/ and models/ are found beside the running binary (common/share_paths); the source tree only serves
 # binaries that lie inside this build folder.
-set(MLG_SHARE_DIRS "${CMAKE_CURRENT_SOURCE_DIR}:${CMAKE_INSTALL_PREFIX}/share/mlg_stereo")  # TEMP-LOCAL-BUILD
 set_source_files_properties(src/common/share_paths.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON COMPILE_DEFINITIONS
   "MLG_SOURCE_DIR_FOR_DATA=\"${CMAKE_CURRENT_SOURCE_DIR}\";MLG_BUILD_DIR_FOR_DATA=\"${CMAKE_BINARY_DIR}\"")
 
@@ -35,7 +34,6 @@ function(mlg_library name)
   add_library(${name} STATIC ${A_SOURCES})
   target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_compile_options(${name} PRIVATE ${MLG_WARNINGS})
-  target_compile_definitions(${name} PRIVATE "MLG_SHARE_DIRS=\"${MLG_SHARE_DIRS}\"")  # TEMP-LOCAL-BUILD
   target_link_libraries(${name} PUBLIC ${A_LIBS})
   # Parsing torch/torch.h costs ~15 s per translation unit; a precompiled header makes that once per target.
   target_precompile_headers(${name} PRIVATE <torch/torch.h>)

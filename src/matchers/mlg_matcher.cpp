@@ -66,6 +66,7 @@ class MlgMatcher : public StereoMatcher {
 
   std::string name() const override { return "mlg (" + label_ + ")"; }
   int trained_max_disparity() const override { return trained_max_disparity_; }
+  int minimum_side() const override { return 64; }
 
   MatchResult match(const cv::Mat& left, const cv::Mat& right, const MatchOptions& options) override {
     if (left.empty() || right.empty()) throw std::invalid_argument("mlg: empty input image");

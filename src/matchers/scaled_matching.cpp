@@ -53,7 +53,12 @@ double automatic_scale(int max_disparity, int trained_max_disparity) {
 ScaledMatch match_input_range(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                               const MatchOptions& options, double scale) {
   const bool automatic = scale == kAutomaticScale;
-  if (automatic) scale = automatic_scale(options.max_disparity, matcher.trained_max_disparity());
+  if (automatic) {
+    scale = automatic_scale(options.max_disparity, matcher.trained_max_disparity());
+    // Never below what the backend accepts: a small image is matched as small as allowed, not refused.
+    const double floor = static_cast<double>(matcher.minimum_side()) / std::min(left.cols, left.rows);
+    scale = std::min(1.0, std::max(scale, floor));
+  }
   const cv::Size size = matching_size(left.size(), scale);
   MatchOptions matched = options;
   matched.max_disparity = std::max(

@@ -8,10 +8,6 @@
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/common/share_paths.hpp"
 
-#ifndef MLG_SHARE_DIRS
-#define MLG_SHARE_DIRS ""
-#endif
-
 namespace mlg_stereo {
 namespace {
 

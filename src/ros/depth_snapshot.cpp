@@ -1,7 +1,8 @@
 // Stores the first synchronized disparity, depth and point cloud that the node publishes, then exits: the
 // end of the README's main job (launch/demo.launch snapshot:=DIR) and a way to look at one frame of a live
 // pipeline without rviz. Writes disparity.pfm (DisparityImage convention, NaN invalid), disparity_color.png,
-// depth.pfm (metres, NaN invalid) and cloud.ply (coloured, invalid points left out) into ~out_dir.
+// depth.pfm (metres as the message: NaN no match, ±Inf outside the depth limits) and cloud.ply (coloured,
+// invalid points left out) into ~out_dir.
 #include <filesystem>
 #include <string>
 

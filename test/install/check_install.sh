@@ -5,7 +5,8 @@
 #    share folder, and `infer` runs on a generated pair with them;
 #  - training checkpoints are not installed;
 #  - the installed stereo_depth_node starts against a roscore of its own, loads the shipped model from the
-#    installed tree and says it is ready.
+#    installed tree, and turns a pair sent by the installed stereo_pair_publisher into the depth and cloud
+#    that the installed depth_snapshot stores.
 # Usage: check_install.sh BUILD_DIR
 set -euo pipefail
 build=$(realpath "$1")
@@ -49,13 +50,22 @@ for _ in $(seq 50); do rosnode list >/dev/null 2>&1 && break; sleep 0.2; done
 # As the install space's setup.bash would: its own library folder first (not the devel space's).
 nodelet_lib=$(find "$root" -name libmlg_stereo_nodelet.so | head -1)
 [ -n "$nodelet_lib" ] || fail "the nodelet library is not installed"
-LD_LIBRARY_PATH="$(dirname "$nodelet_lib"):${LD_LIBRARY_PATH:-}" \
-  timeout 60 "$node" __name:=installed_depth _warmup_width:=64 _warmup_height:=64 >"$tmp/node.log" 2>&1 &
+export LD_LIBRARY_PATH="$(dirname "$nodelet_lib"):${LD_LIBRARY_PATH:-}"
+timeout 90 "$node" __name:=installed_depth _warmup_width:=64 _warmup_height:=64 >"$tmp/node.log" 2>&1 &
 node_pid=$!
 for _ in $(seq 300); do grep -q "ready:" "$tmp/node.log" && break; kill -0 "$node_pid" 2>/dev/null || break; sleep 0.2; done
-kill "$node_pid" 2>/dev/null || true
-wait "$node_pid" 2>/dev/null || true
 # The ready line names the matcher with its model file, which must be the installed one.
 grep -q "ready:.*$root" "$tmp/node.log" || { cat "$tmp/node.log"; fail "the installed node did not start on the installed model"; }
-echo "installed stereo_depth_node: OK"
+# A pair through the installed node: the installed publisher sends the generated pair with its camera_info,
+# the installed depth_snapshot stores the first frame's outputs and ends.
+bin_dir=$(dirname "$node")
+"$bin_dir/stereo_pair_publisher" _left:="$tmp/pair/scene_000/im0.png" _right:="$tmp/pair/scene_000/im1.png" \
+  _fx:=200.0 _baseline:=0.1 _rate:=2.0 >"$tmp/publisher.log" 2>&1 &
+publisher_pid=$!
+timeout 60 "$bin_dir/depth_snapshot" _out_dir:="$tmp/snapshot" >"$tmp/snapshot.log" 2>&1 || true
+kill "$publisher_pid" "$node_pid" 2>/dev/null || true
+wait "$publisher_pid" "$node_pid" 2>/dev/null || true
+[ -f "$tmp/snapshot/depth.pfm" ] && [ -f "$tmp/snapshot/cloud.ply" ] ||
+  { cat "$tmp/node.log" "$tmp/snapshot.log"; fail "the installed node gave no depth for a pair"; }
+echo "installed stereo_depth_node on a pair: OK"
 echo "1 passed, 0 failed"

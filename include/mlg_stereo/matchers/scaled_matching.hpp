@@ -35,8 +35,9 @@ ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv
                            const MatchOptions& options, double scale);
 
 // As match_at_scale, but options.max_disparity is in input pixels (as stereo_image_proc's range) and scale
-// may be kAutomaticScale: automatic_scale(range, matcher.trained_max_disparity()). The matched range is the
-// input range times the matched/input width ratio, rounded up.
+// may be kAutomaticScale: automatic_scale(range, matcher.trained_max_disparity()), raised where needed so
+// that neither side drops below matcher.minimum_side(). The matched range is the input range times the
+// matched/input width ratio, rounded up.
 ScaledMatch match_input_range(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                               const MatchOptions& options, double scale);
 

@@ -48,6 +48,8 @@ class StereoMatcher {
   // Largest disparity (matched px) the backend was trained for; 0 when it has no such limit (SGBM) or its
   // model file does not say. What the automatic input scale fits the requested range into.
   virtual int trained_max_disparity() const { return 0; }
+  // Smallest image (width and height, px) the backend accepts: the automatic scale never goes below it.
+  virtual int minimum_side() const { return 1; }
 };
 
 // The backend names create_matcher knows, in the order the help texts list them: the one list that the

@@ -74,6 +74,7 @@ class RangeRecorder : public StereoMatcher {
   explicit RangeRecorder(int trained) : trained_(trained) {}
   std::string name() const override { return "recorder"; }
   int trained_max_disparity() const override { return trained_; }
+  int minimum_side() const override { return 64; }
   MatchResult match(const cv::Mat& left, const cv::Mat&, const MatchOptions& options) override {
     asked = options.max_disparity;
     width = left.cols;
@@ -92,7 +93,7 @@ TEST(ScaledMatching, AutomaticScaleFitsTheRequestedRangeIntoTheTrainedOne) {
   EXPECT_DOUBLE_EQ(automatic_scale(256, 160), 0.625);
   EXPECT_DOUBLE_EQ(automatic_scale(100, 160), 1.0);  // fits already: never enlarged
   EXPECT_DOUBLE_EQ(automatic_scale(256, 0), 1.0);    // no trained range (SGBM, older files)
-  const cv::Mat image(100, 400, CV_8UC1, cv::Scalar(7));
+  const cv::Mat image(200, 400, CV_8UC1, cv::Scalar(7));
   MatchOptions options;
   options.max_disparity = 256;  // input pixels
   RangeRecorder trained(128);
@@ -116,6 +117,12 @@ TEST(ScaledMatching, AutomaticScaleFitsTheRequestedRangeIntoTheTrainedOne) {
   options.max_disparity = 101;
   match_input_range(trained, image, image, options, 0.3);
   EXPECT_EQ(trained.asked, 31);
+  // A small image: the automatic scale stops where the backend's minimum side (64 px) is reached.
+  const cv::Mat small(80, 200, CV_8UC1, cv::Scalar(7));
+  options.max_disparity = 1024;  // 128 / 1024 = 0.125 would give 25 x 10
+  const ScaledMatch c = match_input_range(trained, small, small, options, kAutomaticScale);
+  EXPECT_DOUBLE_EQ(c.scale, 0.8);
+  EXPECT_EQ(trained.width, 160);
 }
 
 // Anytime refinement: a budget no frame can meet leaves the one guaranteed iteration, no budget runs all.
