@@ -153,7 +153,10 @@ torch::Tensor photo_value(const ProceduralTexture& t, const torch::Tensor& ur, c
   std::vector<int64_t> shape{3};
   shape.insert(shape.end(), sizes.begin(), sizes.end());
   auto colour = sampled.view(shape);
-  if (t.photo_contrast < 1.0) colour = colour.mean() + (colour - colour.mean()) * t.photo_contrast;
+  if (t.photo_contrast < 1.0) {
+    const auto mean = colour.mean();
+    colour = mean + (colour - mean) * t.photo_contrast;
+  }
   std::vector<int64_t> column(shape.size(), 1);
   column[0] = 3;
   return colour * torch::tensor({t.photo_gain[0], t.photo_gain[1], t.photo_gain[2]}, colour.options()).view(column);
