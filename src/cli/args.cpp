@@ -125,6 +125,15 @@ std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::str
   }
 }
 
+double parse_scale(const ParsedArgs& a, const std::string& option) {
+  if (a.value(option, "auto") == "auto") return 0.0;
+  const double scale = a.double_value(option, 1.0);
+  if (!(scale > 0.0 && scale <= 1.0)) {
+    throw ValueError("--" + option + " must be auto or in (0, 1], got " + a.value(option));
+  }
+  return scale;
+}
+
 int run_command(const std::string& name, const ArgParser& parser, const std::string& usage, int argc, char** argv,
                 const std::function<int(const ParsedArgs&)>& body) {
   const std::vector<std::string> args(argv + 1, argv + argc);

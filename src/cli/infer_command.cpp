@@ -143,12 +143,7 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = a.int_value("iters", 32, 1, 64);
   s.options.max_disparity = a.int_value("max-disp", 256, 1, 3072);
-  if (a.value("scale", "auto") == "auto") {
-    s.scale = kAutomaticScale;
-  } else {
-    s.scale = a.double_value("scale", 1.0);
-    if (!(s.scale > 0.0 && s.scale <= 1.0)) throw ValueError("--scale must be auto or in (0, 1], got " + a.value("scale"));
-  }
+  s.scale = cli::parse_scale(a, "scale");
   s.calib = calibration(a);
   resolve_model(a, s.spec);
   return s;

@@ -68,6 +68,10 @@ class ArgParser {
 // "WxH" -> (W, H); throws ValueError naming --option unless both lie in [lo, hi].
 std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::string& value, int64_t lo, int64_t hi);
 
+// A --scale value: "auto" (or absent) -> 0, the matchers' kAutomaticScale; else a number in (0, 1]. Throws
+// ValueError naming --option otherwise.
+double parse_scale(const ParsedArgs& args, const std::string& option);
+
 // The entry every subcommand shares: parse args (argv[0] is the command name), answer --help, run body.
 // UsageError: "NAME: message", the usage, exit 2. Any other exception: "NAME: error: message", exit 1.
 int run_command(const std::string& name, const ArgParser& parser, const std::string& usage, int argc, char** argv,
