@@ -29,34 +29,46 @@ set(MLG_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter)
 set_source_files_properties(src/common/share_paths.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON COMPILE_DEFINITIONS
   "MLG_SOURCE_DIR_FOR_DATA=\"${CMAKE_CURRENT_SOURCE_DIR}\";MLG_BUILD_DIR_FOR_DATA=\"${CMAKE_BINARY_DIR}\"")
 
+# One static library per source folder (or pair of folders), named after what it holds.
 function(mlg_library name)
-  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(A "" "PCH_FROM" "SOURCES;LIBS" ${ARGN})
   add_library(${name} STATIC ${A_SOURCES})
   target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_compile_options(${name} PRIVATE ${MLG_WARNINGS})
   target_link_libraries(${name} PUBLIC ${A_LIBS})
-  # Parsing torch/torch.h costs ~15 s per translation unit; a precompiled header makes that once per target.
-  target_precompile_headers(${name} PRIVATE <torch/torch.h>)
+  # Parsing torch/torch.h costs ~15 s per translation unit; a precompiled header makes that once, and the
+  # libtorch-only libraries (same flags) share mlg_stereo_common's.
+  if(A_PCH_FROM)
+    target_precompile_headers(${name} REUSE_FROM ${A_PCH_FROM})
+  else()
+    target_precompile_headers(${name} PRIVATE <torch/torch.h>)
+  endif()
 endfunction()
 
-file(GLOB_RECURSE WEIGHTS_SOURCES CONFIGURE_DEPENDS src/common/*.cpp src/weights/*.cpp)
-file(GLOB_RECURSE NETWORK_SOURCES CONFIGURE_DEPENDS src/network/*.cpp src/model/*.cpp src/training/*.cpp)
+file(GLOB_RECURSE COMMON_SOURCES CONFIGURE_DEPENDS src/common/*.cpp)
+file(GLOB_RECURSE WEIGHTS_SOURCES CONFIGURE_DEPENDS src/weights/*.cpp)
+file(GLOB_RECURSE NETWORK_SOURCES CONFIGURE_DEPENDS src/network/*.cpp src/model/*.cpp)
+file(GLOB_RECURSE TRAINING_SOURCES CONFIGURE_DEPENDS src/training/*.cpp)
 
-# libtorch only: JSON, safetensors, torch.save reader, DINOv2 import, strict state-dict loading.
-mlg_library(mlg_stereo_weights SOURCES ${WEIGHTS_SOURCES} LIBS ${TORCH_LIBRARIES} Threads::Threads ${CMAKE_DL_LIBS})
-# libtorch only: the MLG-Stereo network modules and the model.
-mlg_library(mlg_stereo_net SOURCES ${NETWORK_SOURCES} LIBS mlg_stereo_weights)
+# libtorch only, each on the one before: JSON, share paths, device/precision/threads, setting ranges;
+mlg_library(mlg_stereo_common SOURCES ${COMMON_SOURCES} LIBS ${TORCH_LIBRARIES} Threads::Threads ${CMAKE_DL_LIBS})
+# safetensors, torch.save reader, DINOv2 import, strict state-dict loading;
+mlg_library(mlg_stereo_weights SOURCES ${WEIGHTS_SOURCES} LIBS mlg_stereo_common PCH_FROM mlg_stereo_common)
+# the MLG-Stereo network modules, the model and its file format;
+mlg_library(mlg_stereo_network SOURCES ${NETWORK_SOURCES} LIBS mlg_stereo_weights PCH_FROM mlg_stereo_common)
+# generated scenes, augmentation, losses, optimiser and the trainer.
+mlg_library(mlg_stereo_training SOURCES ${TRAINING_SOURCES} LIBS mlg_stereo_network PCH_FROM mlg_stereo_common)
 
 if(OpenCV_FOUND)
   file(GLOB_RECURSE CORE_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/geometry/*.cpp src/matchers/*.cpp)
   # Everything a user of the library needs: images in, disparity/depth/points out, all backends.
-  mlg_library(mlg_stereo_core SOURCES ${CORE_SOURCES} LIBS mlg_stereo_net ${OpenCV_LIBS})
+  mlg_library(mlg_stereo_core SOURCES ${CORE_SOURCES} LIBS mlg_stereo_network ${OpenCV_LIBS})
   target_include_directories(mlg_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-  set(MLG_CLI_LIB mlg_stereo_core)
+  set(MLG_CLI_LIB mlg_stereo_core mlg_stereo_training)
   target_compile_definitions(mlg_stereo_core PUBLIC MLG_STEREO_HAVE_OPENCV=1)
 else()
   message(STATUS "OpenCV not found: building the network and its tools without image I/O, SGBM and infer")
-  set(MLG_CLI_LIB mlg_stereo_net)
+  set(MLG_CLI_LIB mlg_stereo_training)
 endif()
 
 file(GLOB_RECURSE CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)

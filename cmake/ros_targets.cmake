@@ -1,8 +1,8 @@
 # ROS 1 layer, part 2 (after the core targets): the nodelet library, the standalone node, the demo
 # publisher, install rules and the rostests. The ROS code never includes torch headers; it reaches the
 # matchers only through StereoMatcher (mlg_stereo_core).
+# src/ros holds the nodelet library; src/nodes the executables, one file each (as stereo_image_proc).
 file(GLOB MLG_ROS_SOURCES CONFIGURE_DEPENDS src/ros/*.cpp)
-list(FILTER MLG_ROS_SOURCES EXCLUDE REGEX ".*/(stereo_depth_main|stereo_pair_publisher|depth_snapshot)\\.cpp$")
 
 add_library(mlg_stereo_nodelet SHARED ${MLG_ROS_SOURCES})
 target_include_directories(mlg_stereo_nodelet PUBLIC
@@ -25,11 +25,11 @@ function(mlg_ros_executable name source)
   install(TARGETS ${name} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endfunction()
 
-mlg_ros_executable(stereo_depth_node src/ros/stereo_depth_main.cpp mlg_stereo_nodelet)
+mlg_ros_executable(stereo_depth_node src/nodes/stereo_depth_main.cpp mlg_stereo_nodelet)
 # The demo publisher needs only ROS and OpenCV (it reads two images and publishes them).
-mlg_ros_executable(stereo_pair_publisher src/ros/stereo_pair_publisher.cpp ${catkin_LIBRARIES} ${OpenCV_LIBS})
+mlg_ros_executable(stereo_pair_publisher src/nodes/stereo_pair_publisher.cpp ${catkin_LIBRARIES} ${OpenCV_LIBS})
 # Stores one published frame as files (the end of the demo); the message conversions live in the nodelet library.
-mlg_ros_executable(depth_snapshot src/ros/depth_snapshot.cpp mlg_stereo_nodelet)
+mlg_ros_executable(depth_snapshot src/nodes/depth_snapshot.cpp mlg_stereo_nodelet)
 target_include_directories(stereo_pair_publisher SYSTEM PRIVATE ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 
 install(TARGETS mlg_stereo_nodelet LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})

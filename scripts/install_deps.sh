@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
-# Installs every Debian package the build, the tests and the demo need (Debian 12 bookworm), as root or as a
-# user with sudo; package.xml declares the same dependencies by their ROS names.
+# Installs every Debian package the build, the tests and the demo need, as root or as a user with sudo;
+# package.xml declares the same dependencies by their ROS names. Debian 12 (bookworm) and Debian 13 (trixie)
+# name every one of them alike (checked against both releases' package indexes; scripts/check_debian13.sh
+# runs this script in a trixie root), so there is no per-release list: a name that differs in a later
+# release belongs in a `case "$VERSION_CODENAME"` here, the one place.
 set -euo pipefail
 SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
 export DEBIAN_FRONTEND=noninteractive

@@ -11,6 +11,8 @@
 #include <thread>
 #include <vector>
 
+#include "mlg_stereo/common/compute_options.hpp"
+#include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/cli/args.hpp"
 #include "mlg_stereo/cli/commands.hpp"
@@ -90,6 +92,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   s.config = a.value("config", "tiny");
   s.model = a.value("model");
   s.device = a.value("device", "cpu");
+  if (!is_device_name(s.device)) throw ValueError("--device: unknown value '" + s.device + "' (allowed: cpu, cuda, cuda:N)");
   s.left = a.value("left");
   s.right = a.value("right");
   s.json = a.value("json");
@@ -104,7 +107,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   for (const auto& v : a.values("iters")) {
     try {
       const auto n = std::stoll(v);
-      if (n < 1 || n > 64) throw std::out_of_range(v);
+      if (n < ranges::kMinIterations || n > ranges::kMaxIterations) throw std::out_of_range(v);
       iters.push_back(n);
     } catch (const std::logic_error&) {
       throw ValueError("--iters: expected 1..64, got '" + v + "'");
@@ -114,7 +117,9 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   auto precisions = a.values("precision");
   if (precisions.empty()) precisions = {"fp32"};
   for (const auto& p : precisions) {
-    if (p != "fp32" && p != "fp16" && p != "bf16") throw ValueError("--precision: unknown value '" + p + "'");
+    if (std::find(precision_names().begin(), precision_names().end(), p) == precision_names().end()) {
+      throw ValueError("--precision: unknown value '" + p + "' (allowed: fp32, fp16, bf16)");
+    }
     if (p != "fp32" && s.device == "cpu") throw ValueError("--precision " + p + " needs --device cuda");
   }
   for (const auto& size : sizes) {
@@ -198,10 +203,6 @@ double run_sgbm(const Pair& pair, int64_t max_disparity, int64_t runs) {
 #endif
 }
 
-torch::ScalarType dtype_of(const std::string& p) {
-  return p == "fp16" ? torch::kFloat16 : p == "bf16" ? torch::kBFloat16 : torch::kFloat32;
-}
-
 void reset_peak(const torch::Device& device) {
   if (!device.is_cuda()) return reset_peak_rss();
 #ifdef MLG_STEREO_HAVE_CUDA
@@ -221,7 +222,7 @@ double peak_mb(const torch::Device& device) {
 
 CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, const torch::Device& device) {
   const auto pair = make_pair(s, c.width, c.height);
-  const auto dtype = dtype_of(c.precision);
+  const auto dtype = parse_precision(c.precision, device);
   model->to(device, dtype);
   const auto l = pair.left.to(device, dtype), r = pair.right.to(device, dtype);
   const RunSettings settings{c.iterations, s.max_disparity, false};
@@ -291,8 +292,7 @@ JsonValue result_json(const CaseResult& r, const std::string& name, const std::s
 
 int run(const BenchSettings& s) {
   configure_cpu_runtime(s.threads);
-  const torch::Device device(s.device);
-  if (device.is_cuda() && !torch::cuda::is_available()) throw std::runtime_error("--device " + s.device + ": no CUDA");
+  const torch::Device device = parse_device(s.device);
   MlgStereo model = s.model.empty() ? create_model(load_builtin_config(s.config), 0) : load_model(s.model).model;
   model->eval();
   const std::string name = s.model.empty() ? s.config : model->config().name + " (" + s.model + ")";

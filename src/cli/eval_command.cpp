@@ -14,6 +14,9 @@
 #include <opencv2/core.hpp>
 
 #include "mlg_stereo/cli/args.hpp"
+#include "mlg_stereo/common/compute_options.hpp"
+#include "mlg_stereo/common/setting_ranges.hpp"
+#include "mlg_stereo/common/split_list.hpp"
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/io/colormap.hpp"
@@ -40,7 +43,7 @@ const cli::ArgParser& parser() {
                         "file, named mlg:<file stem>; torchscript: the .pt file"},
       {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
       {"iters", "N", "refinement iterations, 1..64 (default 32)"},
-      {"max-disp", "D", "disparity range in input-image pixels, 1..3072 (default 256)"},
+      {"max-disp", "D", "disparity range in input-image pixels, 16..3072 (default 256)"},
       {"scale", "S", "match at S times the input size, or auto (default): the range fits the model's trained one"},
       {"pairs", "LIST", "comma-separated pair names to evaluate (default: all)"},
       {"limit", "N", "evaluate the first N pairs only"},
@@ -62,15 +65,6 @@ std::string usage() {
          "Pairs without ground truth: photometric error (grey levels, right image warped into the left, holes\n"
          "filled from the background) and left-right consistency (% of pixels within 1 px, holes inconsistent).\n\n"
          "options:\n" + parser().help();
-}
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  for (std::string item; std::getline(in, item, ',');) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
 }
 
 struct EvalSettings {
@@ -95,7 +89,7 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   }
   s.root = a.value("root");
   s.out = a.value("out");
-  s.backends = split(a.value("backend", "mlg,sgbm"));
+  s.backends = split_list(a.value("backend", "mlg,sgbm"), ',');
   if (s.backends.empty()) throw ValueError("--backend: no backend named");
   for (const auto& b : s.backends) {
     const auto& known = matcher_backends();
@@ -103,16 +97,19 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
       throw ValueError("--backend: unknown backend '" + b + "' (allowed: " + matcher_backends_text() + ")");
     }
   }
-  s.pairs = split(a.value("pairs"));
+  s.pairs = split_list(a.value("pairs"), ',');
   s.limit = a.int_value("limit", -1, 1, 1000000);
   if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
   s.spec.model = a.value("model");
   s.spec.config = a.value("config");
   s.spec.device = a.value("device", "cpu");
+  if (!is_device_name(s.spec.device)) {
+    throw ValueError("--device: unknown value '" + s.spec.device + "' (allowed: cpu, cuda, cuda:N)");
+  }
   s.spec.precision = a.value("precision", "fp32");
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
-  s.options.iterations = a.int_value("iters", 32, 1, 64);
-  s.options.max_disparity = a.int_value("max-disp", 256, 1, 3072);
+  s.options.iterations = a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
+  s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");
   s.holes_are_errors = !a.flag("holes-not-errors");
   return s;
@@ -251,7 +248,7 @@ void write_maps(const EvalSettings& s, const std::string& backend, const std::st
     return;
   }
   write_image((dir / (stem + "_error.png")).string(), colorize_disparity_error(disparity, gt));
-  write_image((dir / (stem + "_disparity.png")).string(), colorize_disparity(disparity, robust_max(gt)));
+  write_image((dir / (stem + "_disparity.png")).string(), colorize_disparity(disparity, finite_quantile(gt, 0.99)));
 }
 
 void score_with_truth(const StereoDatasetSample& sample, const cv::Mat& disparity, BackendResult& r, PairResult& p) {
@@ -353,7 +350,7 @@ int run(const EvalSettings& s) {
   std::vector<BackendResult> results;
   for (const auto& backend : s.backends) {
     // Several mlg model files: one column each, so that models are compared in one run on the same pairs.
-    const auto models = split(s.spec.model);
+    const auto models = split_list(s.spec.model, ',');
     const bool several = backend == "mlg" && models.size() > 1;
     for (const auto& model : several ? models : std::vector<std::string>{backend == "sgbm" ? "" : s.spec.model}) {
       results.emplace_back(s.holes_are_errors);

@@ -9,6 +9,8 @@
 #include <vector>
 
 #include "mlg_stereo/cli/args.hpp"
+#include "mlg_stereo/common/compute_options.hpp"
+#include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/geometry/stereo_geometry.hpp"
 #include "mlg_stereo/io/calibration.hpp"
@@ -46,7 +48,7 @@ const cli::ArgParser& parser() {
       {"model", "FILE", "weights: .safetensors (mlg) or TorchScript .pt (torchscript)"},
       {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
       {"iters", "N", "refinement iterations, 1..64 (default 32; iterative backends)"},
-      {"max-disp", "D", "disparity search range in input-image pixels, 1..3072 (default 256)"},
+      {"max-disp", "D", "disparity search range in input-image pixels, 16..3072 (default 256)"},
       {"scale", "S", "match at S times the input size, 0 < S <= 1, or auto: the largest scale at which the "
                      "range fits what the model was trained for; outputs stay at input size (default auto)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
@@ -83,9 +85,7 @@ std::string one_of(const cli::ParsedArgs& a, const std::string& name, const std:
 
 std::string device_value(const cli::ParsedArgs& a) {
   const std::string d = a.value("device", "cpu");
-  const bool indexed = d.size() > 5 && d.rfind("cuda:", 0) == 0 &&
-                       d.find_first_not_of("0123456789", 5) == std::string::npos;
-  if (d == "cpu" || d == "cuda" || indexed) return d;
+  if (is_device_name(d)) return d;
   throw ValueError("--device: unknown value '" + d + "' (allowed: cpu, cuda, cuda:N)");
 }
 
@@ -122,12 +122,7 @@ void resolve_model(const cli::ParsedArgs& a, MatcherSpec& spec) {
     std::cerr << "infer: warning: --model/--config are ignored by the sgbm backend\n";
   }
   if (spec.backend != "mlg" || !spec.model.empty() || !spec.config.empty()) return;
-  std::string searched;
-  spec.model = find_default_model(&searched);
-  if (spec.model.empty()) {
-    throw std::runtime_error("the default model file is missing (looked for " + (searched.empty() ? "none" : searched) +
-                             "): pass --model FILE, or --config NAME for random weights");
-  }
+  spec.model = require_default_model();  // named in the summary
 }
 
 InferSettings read_settings(const cli::ParsedArgs& a) {
@@ -139,10 +134,10 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.out_dir = a.value("out");
   s.spec.backend = one_of(a, "backend", "mlg", matcher_backends());
   s.spec.device = device_value(a);
-  s.spec.precision = one_of(a, "precision", "fp32", {"fp32", "fp16", "bf16"});
+  s.spec.precision = one_of(a, "precision", "fp32", precision_names());
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
-  s.options.iterations = a.int_value("iters", 32, 1, 64);
-  s.options.max_disparity = a.int_value("max-disp", 256, 1, 3072);
+  s.options.iterations = a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
+  s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");
   s.calib = calibration(a);
   resolve_model(a, s.spec);

@@ -20,6 +20,7 @@
 #include "mlg_stereo/cli/args.hpp"
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/common/json.hpp"
+#include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/model_config.hpp"
 #include "mlg_stereo/training/trainer.hpp"
@@ -57,6 +58,10 @@ const cli::ArgParser& parser() {
       {"realistic-scenes", "", "ground planes, far backgrounds, varied ranges, low light, grey views, more objects"},
       {"textures", "DIR", "photo texture folder for --realistic-scenes (repeatable; needs OpenCV; "
                           "scripts/prepare_textures.sh makes one)", true},
+      {"unlabelled", "KIND:ROOT[@A..B]", "real pairs without ground truth, trained self-supervised (photometric, "
+                                          "smoothness, left-right), names A..B only (repeatable; needs OpenCV)", true},
+      {"self-weight", "X", "weight of the self-supervised loss against the supervised one (default 40)"},
+      {"jpeg", "P", "share of pairs given JPEG artefacts, quality 30-95 (default 0)"},
       {"iters", "N", "refinement iterations while training (default 22)"},
       {"max-disp", "D", "network disparity range while training, multiple of 32 (default 192)"},
       {"lr", "X", "peak learning rate (default 2e-4)"},
@@ -105,7 +110,7 @@ TrainerOptions options_from_args(const cli::ParsedArgs& a) {
   std::tie(o.scene_width, o.scene_height) = size_value(a, "scene", 320, 160);
   o.scene_max_disparity = a.double_value("scene-max-disp", 64);
   if (!(o.scene_max_disparity > 1)) throw ValueError("--scene-max-disp must be > 1");
-  o.train_iterations = a.int_value("iters", 22, 1, 64);
+  o.train_iterations = a.int_value("iters", 22, ranges::kMinIterations, ranges::kMaxIterations);
   o.max_disparity = a.int_value("max-disp", 192, 32, 768);
   if (o.max_disparity % 32 != 0) throw ValueError("--max-disp must be a multiple of 32, got " + a.value("max-disp"));
   o.learning_rate = a.double_value("lr", 2e-4);
@@ -123,6 +128,14 @@ TrainerOptions options_from_args(const cli::ParsedArgs& a) {
   o.scene_realistic = a.flag("realistic-scenes");
   o.scene_textures = a.values("textures");
   if (!o.scene_textures.empty() && !o.scene_realistic) throw UsageError("--textures needs --realistic-scenes");
+  o.unlabelled = a.values("unlabelled");
+  o.self_supervised.weight = a.double_value("self-weight", o.self_supervised.weight);
+  if (!(o.self_supervised.weight >= 0)) throw ValueError("--self-weight must be >= 0, got " + a.value("self-weight"));
+  if (a.has("self-weight") && o.unlabelled.empty()) throw UsageError("--self-weight needs --unlabelled");
+  o.augmentation.jpeg_probability = a.double_value("jpeg", 0.0);
+  if (!(o.augmentation.jpeg_probability >= 0 && o.augmentation.jpeg_probability <= 1)) {
+    throw ValueError("--jpeg must be in 0..1, got " + a.value("jpeg"));
+  }
   return o;
 }
 
@@ -148,6 +161,13 @@ std::shared_ptr<const SampleSource> make_data(const TrainerOptions& o) {
     throw std::runtime_error("--dataset " + spec + ": this build has no OpenCV to read dataset files");
 #endif
   }
+  if (!o.unlabelled.empty()) {
+#ifdef MLG_STEREO_HAVE_OPENCV
+    sources.push_back(std::make_shared<UnlabelledSamples>(o.unlabelled, o.seed));
+#else
+    throw std::runtime_error("--unlabelled: this build has no OpenCV to read image files");
+#endif
+  }
   return sources.size() == 1 ? sources.front() : std::make_shared<MixedSamples>(sources);
 }
 
@@ -156,7 +176,8 @@ std::string model_path(const RunControl& c) { return (fs::path(c.output) / "mode
 std::string log_path(const RunControl& c) { return (fs::path(c.output) / "train_log.csv").string(); }
 
 constexpr const char* kCsvHeader =
-    "step,loss,loss_initial,loss_iterative,epe,learning_rate,grad_norm,valid_pixels,skipped,step_seconds";
+    "step,loss,loss_initial,loss_iterative,epe,learning_rate,grad_norm,valid_pixels,skipped,step_seconds,"
+    "loss_self_supervised,photometric";
 
 // Keeps the log's rows for steps before `next_step` (a resumed run rewrites the steps after its checkpoint).
 void prepare_log(const std::string& path, int64_t next_step) {
@@ -255,7 +276,7 @@ int train(Trainer& trainer, const RunControl& c, const std::string& data) {
     }
     log << s.step << ',' << s.loss << ',' << s.loss_initial << ',' << s.loss_iterative << ',' << s.epe << ','
         << s.learning_rate << ',' << s.grad_norm << ',' << s.valid_pixels << ',' << int(s.skipped) << ','
-        << s.seconds << '\n' << std::flush;
+        << s.seconds << ',' << s.loss_self_supervised << ',' << s.photometric << '\n' << std::flush;
     const bool at_checkpoint = trainer.next_step() % c.checkpoint_every == 0;
     progress.print(s, total, last, at_checkpoint || s.step % c.log_every == 0 || trainer.next_step() == last);
     if (at_checkpoint) save(trainer, c);
@@ -289,7 +310,7 @@ RunControl control_from_args(const cli::ParsedArgs& a) {
 
 // Options a resumed run takes from its checkpoint; giving them again would train something else.
 const char* const kFixedOnResume[] = {"config", "init-model", "dinov2", "batch", "crop", "scene", "scene-max-disp",
-                                      "dataset", "realistic-scenes", "textures", "iters", "max-disp", "lr", "weight-decay", "clip", "gamma",
+                                      "dataset", "realistic-scenes", "textures", "unlabelled", "self-weight", "jpeg", "iters", "max-disp", "lr", "weight-decay", "clip", "gamma",
                                       "literal-gamma", "no-freeze-bn", "backbone-blocks", "no-augment", "device",
                                       "precision", "seed"};
 

@@ -1,5 +1,7 @@
 #include "mlg_stereo/common/json.hpp"
 
+#include "mlg_stereo/common/atomic_file.hpp"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -525,11 +527,7 @@ JsonValue load_json_file(const std::string& path, const JsonParseOptions& option
 }
 
 void save_json_file(const std::string& path, const JsonValue& value, int indent) {
-  const std::string text = dump_json(value, indent) + "\n";
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error(path + ": cannot open for writing");
-  out.write(text.data(), static_cast<std::streamsize>(text.size()));
-  if (!out.flush()) throw std::runtime_error(path + ": write failed");
+  write_file_atomically(path, dump_json(value, indent) + "\n");
 }
 
 }  // namespace mlg_stereo

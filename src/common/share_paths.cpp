@@ -4,21 +4,13 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <sstream>
+
+#include "mlg_stereo/common/split_list.hpp"
 
 namespace mlg_stereo {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::vector<std::string> split_dirs(const std::string& list) {
-  std::vector<std::string> out;
-  std::stringstream ss(list);
-  for (std::string item; std::getline(ss, item, ':');) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
 
 // The file this function was loaded from: a shared library's own path, else the executable's.
 fs::path this_binary() {
@@ -51,7 +43,7 @@ void add_if_dir(std::vector<std::string>& dirs, const fs::path& dir) {
 std::vector<std::string> share_directories() {
   std::vector<std::string> dirs;
   if (const char* env = std::getenv("MLG_STEREO_SHARE_DIR")) {
-    for (auto& d : split_dirs(env)) dirs.push_back(d);
+    for (auto& d : split_list(env, ':')) dirs.push_back(d);
   }
   const fs::path binary = this_binary();
   if (!binary.empty()) {

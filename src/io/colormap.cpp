@@ -9,9 +9,9 @@
 
 namespace mlg_stereo {
 
-double robust_max(const cv::Mat& disparity, double quantile) {
-  if (disparity.type() != CV_32FC1) throw std::invalid_argument("robust_max: disparity must be CV_32FC1");
-  if (!(quantile > 0.0 && quantile <= 1.0)) throw std::invalid_argument("robust_max: quantile must be in (0, 1]");
+double finite_quantile(const cv::Mat& disparity, double quantile) {
+  if (disparity.type() != CV_32FC1) throw std::invalid_argument("finite_quantile: image must be CV_32FC1");
+  if (!(quantile > 0.0 && quantile <= 1.0)) throw std::invalid_argument("finite_quantile: quantile must be in (0, 1]");
   std::vector<float> values;
   values.reserve(disparity.total());
   for (int y = 0; y < disparity.rows; ++y) {
@@ -29,7 +29,7 @@ double robust_max(const cv::Mat& disparity, double quantile) {
 
 cv::Mat colorize_disparity(const cv::Mat& disparity, double max_value) {
   if (disparity.type() != CV_32FC1) throw std::invalid_argument("colorize_disparity: disparity must be CV_32FC1");
-  if (max_value <= 0.0) max_value = robust_max(disparity);
+  if (max_value <= 0.0) max_value = finite_quantile(disparity, 0.99);
   if (max_value <= 0.0) max_value = 1.0;  // nothing valid or all zero: any range gives the same picture
   cv::Mat index(disparity.size(), CV_8UC1);
   cv::Mat invalid(disparity.size(), CV_8UC1);

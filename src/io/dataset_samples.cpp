@@ -29,6 +29,27 @@ torch::Tensor rgb_tensor(const cv::Mat& image, const std::string& name) {
   return torch::from_blob(f.data, {f.rows, f.cols, 3}, torch::kFloat).permute({2, 0, 1}).clone();
 }
 
+// Position of `index` in its pass's own permutation of n entries (Fisher-Yates, seeded per pass).
+uint64_t shuffled(uint64_t n, uint64_t index, uint64_t seed) {
+  const uint64_t pass = index / n;
+  std::vector<uint64_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  uint64_t state = mix(seed ^ mix(pass));
+  for (uint64_t i = n - 1; i > 0; --i) {
+    state = mix(state);
+    std::swap(order[i], order[state % (i + 1)]);
+  }
+  return order[index % n];
+}
+
+std::pair<StereoDatasetKind, std::string> split_spec(const std::string& spec, const char* example) {
+  const auto colon = spec.find(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 == spec.size()) {
+    throw std::invalid_argument("dataset '" + spec + "': expected KIND:ROOT, e.g. " + example);
+  }
+  return {parse_stereo_dataset_kind(spec.substr(0, colon)), spec.substr(colon + 1)};
+}
+
 }  // namespace
 
 DatasetSamples::DatasetSamples(StereoDatasetKind kind, const std::string& root, uint64_t seed) : seed_(seed) {
@@ -40,27 +61,59 @@ DatasetSamples::DatasetSamples(StereoDatasetKind kind, const std::string& root, 
 }
 
 DatasetSamples DatasetSamples::from_spec(const std::string& spec, uint64_t seed) {
-  const auto colon = spec.find(':');
-  if (colon == std::string::npos || colon == 0 || colon + 1 == spec.size()) {
-    throw std::invalid_argument("dataset '" + spec + "': expected KIND:ROOT, e.g. sceneflow:/data/SceneFlow");
-  }
-  return DatasetSamples(parse_stereo_dataset_kind(spec.substr(0, colon)), spec.substr(colon + 1), seed);
+  const auto [kind, root] = split_spec(spec, "sceneflow:/data/SceneFlow");
+  return DatasetSamples(kind, root, seed);
 }
 
 StereoSample DatasetSamples::sample(uint64_t index) const {
-  // Position index % n of pass index / n, in that pass's own permutation (Fisher-Yates, seeded per pass).
-  const uint64_t n = entries_.size(), pass = index / n;
-  std::vector<uint64_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  uint64_t state = mix(seed_ ^ mix(pass));
-  for (uint64_t i = n - 1; i > 0; --i) {
-    state = mix(state);
-    std::swap(order[i], order[state % (i + 1)]);
-  }
-  return to_stereo_sample(read_stereo_sample(entries_[order[index % n]]));
+  return to_stereo_sample(read_stereo_sample(entries_[shuffled(entries_.size(), index, seed_)]));
 }
 
 std::string DatasetSamples::describe() const { return description_; }
+
+UnlabelledSamples::UnlabelledSamples(const std::vector<std::string>& specs, uint64_t seed) : seed_(seed) {
+  for (const auto& spec : specs) {
+    const auto at = spec.rfind('@');
+    const auto [kind, root] = split_spec(spec.substr(0, at), "sequence:/data/karlsruhe_0023@000000..000029");
+    std::string first, last;
+    if (at != std::string::npos) {
+      const std::string range = spec.substr(at + 1);
+      const auto dots = range.find("..");
+      if (dots == std::string::npos || dots == 0 || dots + 2 == range.size()) {
+        throw std::invalid_argument("unlabelled pairs '" + spec + "': expected @FIRST..LAST after the root");
+      }
+      first = range.substr(0, dots), last = range.substr(dots + 2);
+    }
+    size_t taken = 0;
+    for (auto& e : list_stereo_dataset(kind, root)) {
+      if (at != std::string::npos && (e.name < first || e.name > last)) continue;
+      e.disparity.clear(), e.nonocc.clear();  // never read: these pairs train without ground truth
+      entries_.push_back(std::move(e));
+      ++taken;
+    }
+    if (taken == 0) throw std::runtime_error(root + ": no " + to_string(kind) + " pairs" + (at == std::string::npos ? "" : " in " + spec.substr(at + 1)));
+    description_ += (description_.empty() ? "" : ", ") + root + " (" + std::to_string(taken) + " pairs)";
+  }
+  if (entries_.empty()) throw std::invalid_argument("unlabelled pairs: no spec given");
+  description_ = "unlabelled " + description_;
+}
+
+StereoSample UnlabelledSamples::sample(uint64_t index) const {
+  const auto& e = entries_[shuffled(entries_.size(), index, seed_)];
+  const auto pair = read_stereo_sample(e);
+  StereoSample out;
+  out.left = rgb_tensor(pair.left, e.left);
+  out.right = rgb_tensor(pair.right, e.right);
+  const auto h = out.left.size(1), w = out.left.size(2);
+  if (out.right.size(1) != h || out.right.size(2) != w) throw std::runtime_error(e.right + ": size differs from " + e.left);
+  out.disparity = torch::zeros({1, h, w});
+  out.valid = torch::zeros({1, h, w});
+  out.surface = torch::zeros({1, h, w}, torch::kLong);
+  out.labelled = false;
+  return out;
+}
+
+std::string UnlabelledSamples::describe() const { return description_; }
 
 StereoSample to_stereo_sample(const StereoDatasetSample& s) {
   if (s.disparity.empty()) throw std::runtime_error(s.name + ": no ground-truth disparity");

@@ -38,4 +38,15 @@ std::string find_default_model(std::string* searched) {
   return "";
 }
 
+std::string require_default_model() {
+  std::string searched;
+  const auto path = find_default_model(&searched);
+  if (path.empty()) {
+    throw std::runtime_error("the default model file is missing (looked for " + (searched.empty() ? "none" : searched) +
+                             "): pass a model file (--model, or the node's model parameter), or a configuration "
+                             "name for random weights");
+  }
+  return path;
+}
+
 }  // namespace mlg_stereo

@@ -9,6 +9,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/model/model_file.hpp"
@@ -16,22 +17,6 @@
 
 namespace mlg_stereo {
 namespace {
-
-torch::Device parse_device(const std::string& name) {
-  if (name == "cpu") return torch::kCPU;
-  if (name.rfind("cuda", 0) != 0) throw std::runtime_error("device '" + name + "': expected cpu, cuda or cuda:N");
-  if (!torch::cuda::is_available()) {
-    throw std::runtime_error("device '" + name + "': this libtorch has no CUDA support or no GPU is visible");
-  }
-  return torch::Device(name);
-}
-
-torch::ScalarType parse_precision(const std::string& name, const torch::Device& device) {
-  if (name == "fp32") return torch::kFloat32;
-  if (name != "fp16" && name != "bf16") throw std::runtime_error("precision '" + name + "': expected fp32, fp16 or bf16");
-  if (!device.is_cuda()) throw std::runtime_error("precision '" + name + "' needs a CUDA device; use fp32 on the CPU");
-  return name == "fp16" ? torch::kFloat16 : torch::kBFloat16;
-}
 
 // Any supported cv::Mat -> 1 x 3 x H x W float RGB in [0, 255] (mono replicated, 16-bit scaled down).
 torch::Tensor to_rgb_tensor(const cv::Mat& image, const char* which) {
@@ -155,12 +140,7 @@ std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
     return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model, trained_range(loaded));
   }
   if (spec.config.empty()) {
-    std::string searched;
-    const auto shipped = find_default_model(&searched);
-    if (shipped.empty()) {
-      throw std::runtime_error("mlg: no model file given and no default model found (looked for " + searched +
-                               "): pass a model file, or a configuration name for random weights");
-    }
+    const auto shipped = require_default_model();
     auto loaded = load_model(shipped);
     return std::make_unique<MlgMatcher>(loaded.model, device, dtype, shipped, trained_range(loaded));
   }

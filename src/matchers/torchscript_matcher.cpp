@@ -9,6 +9,7 @@
 #include <torch/script.h>
 #include <torch/torch.h>
 
+#include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 
@@ -21,30 +22,6 @@ double ms_since(std::chrono::steady_clock::time_point start) {
 
 // c10::Error messages carry a C++ backtrace after the first line; users need only the first line.
 std::string first_line(const std::string& text) { return text.substr(0, text.find('\n')); }
-
-torch::Dtype parse_precision(const std::string& precision) {
-  if (precision == "fp32") return torch::kFloat32;
-  if (precision == "fp16") return torch::kFloat16;
-  if (precision == "bf16") return torch::kBFloat16;
-  throw std::runtime_error("torchscript: unknown precision '" + precision + "' (allowed: fp32, fp16, bf16)");
-}
-
-torch::Device parse_device(const std::string& device) {
-  const bool ok = device == "cpu" || device == "cuda" || device.rfind("cuda:", 0) == 0;
-  if (!ok) throw std::runtime_error("torchscript: unknown device '" + device + "' (allowed: cpu, cuda, cuda:N)");
-  try {
-    const torch::Device d(device);
-    if (d.is_cuda() && !torch::cuda::is_available()) {
-      throw std::runtime_error("torchscript: device '" + device + "' requested but CUDA is not available");
-    }
-    if (d.is_cuda() && d.has_index() && d.index() >= static_cast<int>(torch::cuda::device_count())) {
-      throw std::runtime_error("torchscript: device '" + device + "' does not exist");
-    }
-    return d;
-  } catch (const c10::Error& e) {
-    throw std::runtime_error("torchscript: invalid device '" + device + "': " + first_line(e.what()));
-  }
-}
 
 std::string shape_string(const torch::Tensor& t) {
   std::ostringstream s;
@@ -144,8 +121,8 @@ torch::jit::Module load_module(const std::string& path, const torch::Device& dev
 }  // namespace
 
 std::unique_ptr<StereoMatcher> create_torchscript_matcher(const MatcherSpec& spec) {
-  const torch::Dtype dtype = parse_precision(spec.precision);
   const torch::Device device = parse_device(spec.device);
+  const torch::Dtype dtype = parse_precision(spec.precision, device);
   configure_cpu_runtime(spec.num_threads);
   torch::jit::Module module = load_module(spec.model, device, dtype);
   return std::make_unique<TorchScriptMatcher>(std::move(module), device, dtype, spec.model);

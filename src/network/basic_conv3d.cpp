@@ -1,7 +1,7 @@
 #include "mlg_stereo/network/basic_conv3d.hpp"
 
-#include "mlg_stereo/network/cpu_features.hpp"
-#include "mlg_stereo/network/doubling_transposed_conv.hpp"
+#include "mlg_stereo/network/ops/cpu_features.hpp"
+#include "mlg_stereo/network/ops/doubling_transposed_conv.hpp"
 
 namespace mlg_stereo {
 

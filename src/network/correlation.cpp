@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "mlg_stereo/network/cpu_volume_kernels.hpp"
+#include "mlg_stereo/network/ops/cpu_volume_kernels.hpp"
 
 namespace mlg_stereo {
 namespace {

@@ -1,5 +1,5 @@
 #include "mlg_stereo/network/dinov2_swiglu_ffn.hpp"
-#include "mlg_stereo/network/linear_layer.hpp"
+#include "mlg_stereo/network/ops/linear_layer.hpp"
 
 namespace nn = torch::nn;
 

@@ -1,7 +1,7 @@
 #include "mlg_stereo/network/disparity_attention.hpp"
 
-#include "mlg_stereo/network/attention_ops.hpp"
-#include "mlg_stereo/network/linear_layer.hpp"
+#include "mlg_stereo/network/ops/attention_ops.hpp"
+#include "mlg_stereo/network/ops/linear_layer.hpp"
 
 namespace mlg_stereo {
 

@@ -1,7 +1,7 @@
 #include "mlg_stereo/network/disparity_upsampler.hpp"
 
 #include "mlg_stereo/network/context_upsample.hpp"
-#include "mlg_stereo/network/doubling_transposed_conv.hpp"
+#include "mlg_stereo/network/ops/doubling_transposed_conv.hpp"
 
 namespace nn = torch::nn;
 

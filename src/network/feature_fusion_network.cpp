@@ -1,6 +1,6 @@
 #include "mlg_stereo/network/feature_fusion_network.hpp"
 
-#include "mlg_stereo/network/doubling_transposed_conv.hpp"
+#include "mlg_stereo/network/ops/doubling_transposed_conv.hpp"
 
 namespace nn = torch::nn;
 

@@ -1,5 +1,5 @@
 #include "mlg_stereo/network/feed_forward.hpp"
-#include "mlg_stereo/network/linear_layer.hpp"
+#include "mlg_stereo/network/ops/linear_layer.hpp"
 
 namespace mlg_stereo {
 

@@ -1,8 +1,8 @@
 #include "mlg_stereo/network/initial_disparity.hpp"
 
 #include "mlg_stereo/network/context_upsample.hpp"
-#include "mlg_stereo/network/cpu_volume_kernels.hpp"
-#include "mlg_stereo/network/doubling_transposed_conv.hpp"
+#include "mlg_stereo/network/ops/cpu_volume_kernels.hpp"
+#include "mlg_stereo/network/ops/doubling_transposed_conv.hpp"
 
 namespace F = torch::nn::functional;
 

@@ -1,8 +1,8 @@
 #include "mlg_stereo/network/locally_grouped_attention.hpp"
 
-#include "mlg_stereo/network/attention_ops.hpp"
+#include "mlg_stereo/network/ops/attention_ops.hpp"
 #include "mlg_stereo/network/positional_encoding.hpp"
-#include "mlg_stereo/network/linear_layer.hpp"
+#include "mlg_stereo/network/ops/linear_layer.hpp"
 
 namespace mlg_stereo {
 namespace {

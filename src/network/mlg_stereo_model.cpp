@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "mlg_stereo/common/setting_ranges.hpp"
+
 namespace F = torch::nn::functional;
 
 namespace mlg_stereo {
@@ -45,8 +47,9 @@ int64_t disparity_bins(int64_t max_disparity, int64_t padded_width) {
 }
 
 void validate_run_settings(const RunSettings& s) {
-  if (s.iterations < 1 || s.iterations > 64) {
-    throw std::invalid_argument("iterations must be in 1..64, got " + std::to_string(s.iterations));
+  if (s.iterations < ranges::kMinIterations || s.iterations > ranges::kMaxIterations) {
+    throw std::invalid_argument("iterations must be in " + std::to_string(ranges::kMinIterations) + ".." +
+                                std::to_string(ranges::kMaxIterations) + ", got " + std::to_string(s.iterations));
   }
   if (s.max_disparity < 32 || s.max_disparity > 768 || s.max_disparity % 32 != 0) {
     throw std::invalid_argument("max_disparity must be a multiple of 32 in 32..768, got " +

@@ -1,6 +1,6 @@
 #include "mlg_stereo/network/selective_conv_gru.hpp"
 
-#include "mlg_stereo/network/cpu_features.hpp"
+#include "mlg_stereo/network/ops/cpu_features.hpp"
 
 namespace nn = torch::nn;
 

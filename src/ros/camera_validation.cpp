@@ -8,7 +8,7 @@
 #include "mlg_stereo/ros/message_conversion.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 namespace {
 
 InputCheck fail(const std::string& topic, const std::string& code, const std::string& reason) {
@@ -143,5 +143,5 @@ InputCheck check_stereo_inputs(const sensor_msgs::Image& left_image, const senso
   return check;
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -6,7 +6,7 @@
 #include "mlg_stereo/matchers/scaled_matching.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -70,5 +70,5 @@ DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left
   return out;
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -1,16 +1,23 @@
 #include "mlg_stereo/ros/diagnostics_reporter.hpp"
 
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include <diagnostic_msgs/DiagnosticStatus.h>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 namespace {
 
 constexpr double kRateWindowS = 5.0;
 constexpr double kMeanWeight = 0.1;  // exponential moving average: about the last ten frames
+
+double private_param(const ros::NodeHandle& nh, const char* name, double fallback) {
+  double v = fallback;
+  nh.param(name, v, fallback);
+  return v;
+}
 
 std::string fixed(double v, int digits = 2) {
   std::ostringstream s;
@@ -39,10 +46,17 @@ void add_settings(diagnostic_updater::DiagnosticStatusWrapper& st, const FrameRe
 
 DiagnosticsReporter::DiagnosticsReporter(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh,
                                          const std::string& node_name)
-    : updater_(nh, private_nh, node_name) {
+    : min_rate_(private_param(private_nh, "diagnostic_min_rate", 0.0)),
+      max_rate_(private_param(private_nh, "diagnostic_max_rate", std::numeric_limits<double>::infinity())),
+      rate_status_(diagnostic_updater::FrequencyStatusParam(&min_rate_, &max_rate_, 0.1, 5), "output rate"),
+      stamp_status_(diagnostic_updater::TimeStampStatusParam(private_param(private_nh, "diagnostic_min_age", -1.0),
+                                                             private_param(private_nh, "diagnostic_max_age", 5.0)),
+                    "output timestamps"),
+      updater_(nh, private_nh, node_name) {
   updater_.setHardwareID("none");
   for (const char* output : {"disparity", "depth", "points2", "confidence"}) published_[output] = 0;
   updater_.add("stereo_depth", this, &DiagnosticsReporter::fill);
+  updater_.add("output", this, &DiagnosticsReporter::fill_output);
   double period = 1.0;
   private_nh.param("diagnostic_period", period, 1.0);
   ros::NodeHandle timer_nh(nh);
@@ -99,6 +113,9 @@ void DiagnosticsReporter::record_frame(const FrameReport& report) {
   published_["disparity_image"] += report.published.disparity_image;
   last_ = report;
   have_frame_ = true;
+  ++frames_since_output_status_;
+  rate_status_.tick();
+  stamp_status_.tick(report.stamp);
 }
 
 void DiagnosticsReporter::record_bad_input(const std::string& reason) {
@@ -122,6 +139,34 @@ void DiagnosticsReporter::publish_now() {
   }
   updater_.setHardwareID(device);
   updater_.force_update();  // calls fill(), which takes mutex_ itself
+}
+
+// diagnostic_updater's frequency and timestamp tasks merged into one status, as its TopicDiagnostic does.
+// Without subscribers no frame is expected: the window restarts and the status says idle.
+void DiagnosticsReporter::fill_output(diagnostic_updater::DiagnosticStatusWrapper& st) {
+  bool active = false, fresh = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    active = failure_.empty() && inputs_subscribed_;
+    fresh = frames_since_output_status_ > 0;
+    frames_since_output_status_ = 0;
+  }
+  if (!active) {
+    rate_status_.clear();
+    st.summary(diagnostic_msgs::DiagnosticStatus::OK, "idle: nothing subscribed or not running");
+    return;
+  }
+  diagnostic_updater::DiagnosticStatusWrapper merged;
+  merged.summary(diagnostic_msgs::DiagnosticStatus::OK, "");
+  rate_status_.run(st);
+  merged.mergeSummary(st);
+  // A frame slower than the diagnostic period leaves some periods without one: that is the rate's business
+  // (its 5-period window), not a timestamp fault, so the timestamps are judged only when frames came.
+  if (fresh) {
+    stamp_status_.run(st);
+    merged.mergeSummary(st);
+  }
+  st.summary(merged);
 }
 
 double DiagnosticsReporter::rate_hz(const ros::WallTime& now) const {
@@ -169,5 +214,5 @@ void DiagnosticsReporter::fill(diagnostic_updater::DiagnosticStatusWrapper& st) 
   st.add("reconfigure adjustments", notes.empty() ? "none" : notes);
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

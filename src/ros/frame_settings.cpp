@@ -4,12 +4,13 @@
 #include <cmath>
 #include <sstream>
 
+#include "mlg_stereo/common/setting_ranges.hpp"
+
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 namespace {
 
-constexpr int kMinDisparity = 16;
-constexpr int kMaxDisparity = 3072;
+using namespace ranges;
 
 template <typename T>
 T clamp_noted(const char* name, T value, T lo, T hi, std::vector<std::string>* notes) {
@@ -27,13 +28,13 @@ T clamp_noted(const char* name, T value, T lo, T hi, std::vector<std::string>* n
 FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std::string>* notes,
                                 const FrameSettings& previous) {
   FrameSettings s = requested;
-  s.iterations = clamp_noted("iterations", s.iterations, 1, 64, notes);
-  s.max_disparity = clamp_noted("max_disparity", s.max_disparity, kMinDisparity, kMaxDisparity, notes);
+  s.iterations = clamp_noted("iterations", s.iterations, kMinIterations, kMaxIterations, notes);
+  s.max_disparity = clamp_noted("max_disparity", s.max_disparity, kMinDisparityRange, kMaxDisparityRange, notes);
   // 0 asks for the automatic scale; anything else that is not a usable factor is brought into range.
-  if (std::isnan(s.input_scale) || s.input_scale < 0.0) s.input_scale = 0.1;
-  if (s.input_scale != 0.0) s.input_scale = clamp_noted("input_scale", s.input_scale, 0.1, 1.0, notes);
-  s.min_depth = clamp_noted("min_depth", s.min_depth, 0.0, 1e4, notes);
-  s.max_depth = clamp_noted("max_depth", s.max_depth, 0.01, 1e4, notes);
+  if (std::isnan(s.input_scale) || s.input_scale < 0.0) s.input_scale = kMinScale;
+  if (s.input_scale != 0.0) s.input_scale = clamp_noted("input_scale", s.input_scale, kMinScale, kMaxScale, notes);
+  s.min_depth = clamp_noted("min_depth", s.min_depth, 0.0, kMaxMinDepth, notes);
+  s.max_depth = clamp_noted("max_depth", s.max_depth, kMinMaxDepth, kMaxMaxDepth, notes);
   if (s.min_depth >= s.max_depth) {
     if (notes) {
       std::ostringstream text;
@@ -45,11 +46,11 @@ FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std:
     s.max_depth = previous.max_depth;
   }
   s.confidence_threshold = clamp_noted("confidence_threshold", s.confidence_threshold, 0.0, 1.0, notes);
-  s.point_cloud_decimation = clamp_noted("point_cloud_decimation", s.point_cloud_decimation, 1, 16, notes);
-  s.points_max_rate = clamp_noted("points_max_rate", s.points_max_rate, 0.0, 100.0, notes);
-  s.max_latency_ms = clamp_noted("max_latency_ms", s.max_latency_ms, 0.0, 60000.0, notes);
+  s.point_cloud_decimation = clamp_noted("point_cloud_decimation", s.point_cloud_decimation, 1, kMaxPointCloudDecimation, notes);
+  s.points_max_rate = clamp_noted("points_max_rate", s.points_max_rate, 0.0, kMaxPointsRate, notes);
+  s.max_latency_ms = clamp_noted("max_latency_ms", s.max_latency_ms, 0.0, kMaxLatencyMs, notes);
   return s;
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

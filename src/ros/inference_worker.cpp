@@ -5,7 +5,7 @@
 #include <ros/console.h>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 InferenceWorker::InferenceWorker(Handler handler)
     : handler_(std::move(handler)), thread_([this] { run(); }) {}
@@ -54,5 +54,5 @@ void InferenceWorker::run() {
   }
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -3,7 +3,7 @@
 #include <boost/bind/bind.hpp>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 namespace {
 
 // Same order as the synchronizer's inputs and SyncMonitor's indices.
@@ -92,5 +92,5 @@ void InputSubscriber::on_set(const sensor_msgs::ImageConstPtr& left_image,
   on_frame_(StereoFrame{left_image, left_info, right_image, right_info, std::chrono::steady_clock::now()});
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -13,7 +13,7 @@
 #include <sensor_msgs/point_cloud2_iterator.h>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 namespace enc = sensor_msgs::image_encodings;
 namespace {
 
@@ -223,5 +223,5 @@ void cloud_from_msg(const sensor_msgs::PointCloud2& msg, cv::Mat* points, cv::Ma
   }
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -3,7 +3,7 @@
 #include <algorithm>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
   MatcherSpec& m = p->matcher;
@@ -30,6 +30,8 @@ std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
   if (p->depth_encoding != "32FC1" && p->depth_encoding != "16UC1") {
     return "~depth_encoding '" + p->depth_encoding + "' is not 32FC1 or 16UC1";
   }
+  // 16UC1 has one invalid value (0) and no infinities: REP 117's values apply to 32FC1 only.
+  if (p->depth_encoding != "32FC1") p->depth_rep117 = false;
   if (p->queue_size < 1) return "~queue_size must be >= 1";
   if (m.num_threads < 0) return "~num_threads must be >= 0 (0 = all cores)";
   if (p->approximate_sync_max_interval < 0) return "~approximate_sync_max_interval must be >= 0";
@@ -38,5 +40,5 @@ std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
   return {};
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -1,7 +1,7 @@
 #include "mlg_stereo/ros/output_publishers.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 OutputPublishers::OutputPublishers(const ros::NodeHandle& nh, const std::function<void()>& on_change)
     : nh_(nh), it_(nh_) {
@@ -26,5 +26,5 @@ OutputDemand OutputPublishers::demand() const {
   return d;
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -10,7 +10,7 @@
 #include <ros/console.h>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 namespace {
 
 double as_double(const boost::any& value, bool is_int) {
@@ -90,5 +90,5 @@ void ReconfigureServer::publish(const StereoDepthConfig& config) {
   updates_pub_.publish(message);
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

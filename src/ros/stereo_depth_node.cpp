@@ -9,7 +9,7 @@
 #include "mlg_stereo/ros/message_conversion.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -218,7 +218,7 @@ void StereoDepthNode::process(const StereoFrame& frame) {
   DepthProducts products;
   try {
     products = compute_depth_products(*matcher_, left, right, check.calibration, settings, demand,
-                                      params_.depth_rep117 && params_.depth_encoding == "32FC1",
+                                      params_.depth_rep117,
                                       matching_budget_ms(settings, frame));
   } catch (const std::invalid_argument& e) {
     report_bad_input(inputs_->topics().left_image, "matcher_input", e.what());
@@ -272,6 +272,7 @@ void StereoDepthNode::publish_products(const StereoFrame& frame, const StereoCal
   report->stage_ms.insert(products.stage_ms.begin(), products.stage_ms.end());
   report->stage_ms["publish"] = ms_between(start, Clock::now());
   report->input_age_ms = (ros::Time::now() - header.stamp).toSec() * 1000.0;
+  report->stamp = header.stamp;
 }
 
 bool StereoDepthNode::take_points_slot(double max_rate) {
@@ -315,5 +316,5 @@ void StereoDepthNode::check_sync() {
   ROS_ERROR("%s: %s", name_.c_str(), report->text.c_str());
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

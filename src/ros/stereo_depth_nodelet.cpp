@@ -8,7 +8,7 @@
 #include "mlg_stereo/ros/stereo_depth_node.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 class StereoDepthNodelet : public nodelet::Nodelet {
  public:
@@ -32,7 +32,7 @@ class StereoDepthNodelet : public nodelet::Nodelet {
   std::thread starter_;
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo
 
-PLUGINLIB_EXPORT_CLASS(mlg_stereo::stereo_node::StereoDepthNodelet, nodelet::Nodelet)
+PLUGINLIB_EXPORT_CLASS(mlg_stereo::ros1::StereoDepthNodelet, nodelet::Nodelet)

@@ -4,7 +4,7 @@
 #include <sstream>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 namespace {
 
 std::string stamp_text(const ros::Time& t) {
@@ -86,5 +86,5 @@ SyncReport SyncMonitor::describe(const ros::WallTime& now) const {
   return report;
 }
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

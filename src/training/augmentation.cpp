@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "mlg_stereo/training/jpeg_artefacts.hpp"
 #include "scene_random.hpp"
 
 namespace mlg_stereo {
@@ -34,6 +35,7 @@ StereoSample rescale(const StereoSample& s, double sx, double sy) {
   out.valid = ((resize(s.valid, h, w, false) >= 0.999) & consistent).to(torch::kFloat);
   out.disparity = bilinear;
   out.surface = s.surface.defined() ? resize(s.surface.to(torch::kFloat), h, w, true).to(torch::kLong) : s.surface;
+  out.labelled = s.labelled;
   return out;
 }
 
@@ -87,6 +89,9 @@ void validate(const StereoSample& s, const AugmentationOptions& o) {
   if (o.min_log2_scale > o.max_log2_scale || o.max_vertical_jitter < 0) {
     throw std::invalid_argument("augmentation: need min_log2_scale <= max_log2_scale and max_vertical_jitter >= 0");
   }
+  if (o.jpeg_min_quality < 1 || o.jpeg_min_quality > o.jpeg_max_quality || o.jpeg_max_quality > 100) {
+    throw std::invalid_argument("augmentation: need 1 <= jpeg_min_quality <= jpeg_max_quality <= 100");
+  }
   if (!s.left.defined() || s.left.dim() != 3 || s.left.size(1) < 16 || s.left.size(2) < 16) {
     throw std::invalid_argument("augmentation: sample must be 3 x H x W with H, W >= 16");
   }
@@ -122,6 +127,7 @@ StereoSample augment_sample(const StereoSample& sample, const AugmentationOption
     return t.defined() ? t.slice(1, y0 + dy, y0 + dy + o.crop_height).slice(2, x0, x0 + o.crop_width).clone() : t;
   };
   StereoSample out{crop(s.left, 0), crop(s.right, jitter), crop(s.disparity, 0), crop(s.valid, 0), crop(s.surface, 0)};
+  out.labelled = s.labelled;
 
   if (o.colour) {
     const auto a = draw_colour(rng, o);
@@ -130,7 +136,20 @@ StereoSample augment_sample(const StereoSample& sample, const AugmentationOption
     out.right = apply_colour(out.right, b);
   }
   if (rng.chance(o.eraser_probability)) erase_rectangles(out.right, rng);
+  if (o.jpeg_probability > 0 && rng.chance(o.jpeg_probability)) {
+    const auto quality = static_cast<int>(rng.integer(o.jpeg_min_quality, o.jpeg_max_quality));
+    out.left = jpeg_round_trip(out.left, quality);
+    out.right = jpeg_round_trip(out.right, quality);
+  }
   return out;
+}
+
+AugmentationOptions photometric_augmentation(AugmentationOptions o) {
+  o.vertical_jitter_probability = 0;
+  o.eraser_probability = 0;
+  o.asymmetric_probability = 0;
+  o.jpeg_probability = 0;
+  return o;
 }
 
 }  // namespace mlg_stereo

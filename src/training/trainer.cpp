@@ -8,6 +8,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/network/model_config.hpp"
 #include "mlg_stereo/training/trainable_parameters.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
@@ -42,14 +43,6 @@ class AutocastGuard {
   bool on_;
 };
 
-torch::Device training_device(const std::string& name) {
-  const torch::Device device(name);  // throws c10::Error naming a malformed device string
-  if (device.is_cuda() && !torch::cuda::is_available()) {
-    throw std::invalid_argument("training device '" + name + "': CUDA is not available in this build or machine");
-  }
-  return device;
-}
-
 void validate(const TrainerOptions& o) {
   auto require = [](bool ok, const std::string& what) {
     if (!ok) throw std::invalid_argument("training options: " + what);
@@ -60,6 +53,8 @@ void validate(const TrainerOptions& o) {
   require(o.learning_rate > 0 && o.clip_norm > 0, "learning_rate and clip_norm must be > 0");
   require(o.precision == "fp32" || o.precision == "bf16", "precision must be fp32 or bf16, got " + o.precision);
   require(o.augmentation.crop_height >= 64 && o.augmentation.crop_width >= 64, "crop must be at least 64x64");
+  require(o.self_supervised.weight >= 0 && o.self_supervised.smoothness >= 0 && o.self_supervised.left_right >= 0,
+          "self-supervised weights must be >= 0");
   validate_run_settings(RunSettings{o.train_iterations, o.max_disparity, true});
 }
 
@@ -67,7 +62,7 @@ void validate(const TrainerOptions& o) {
 
 Trainer::Trainer(MlgStereo model, TrainerOptions options, std::shared_ptr<const SampleSource> data)
     : model_(std::move(model)), options_(std::move(options)), data_(std::move(data)),
-      device_(training_device(options_.device)) {
+      device_(parse_device(options_.device)) {
   validate(options_);
   if (!data_) throw std::invalid_argument("Trainer: no sample source");
   if (options_.precision == "bf16" && !device_.is_cuda()) {
@@ -92,16 +87,20 @@ int64_t Trainer::trainable_parameter_count() const {
 
 TrainingBatch Trainer::batch(int64_t step) const {
   std::vector<torch::Tensor> l, r, d, v;
+  std::vector<int64_t> unlabelled;
+  const auto photometric = photometric_augmentation(options_.augmentation);
   for (int64_t j = 0; j < options_.batch_size; ++j) {
     const auto index = static_cast<uint64_t>(step * options_.batch_size + j);
     const auto sample = data_->sample(index);
-    const auto a = augment_sample(sample, options_.augmentation, training_detail::mix64(options_.seed + index));
+    const auto& augmentation = sample.labelled ? options_.augmentation : photometric;
+    const auto a = augment_sample(sample, augmentation, training_detail::mix64(options_.seed + index));
+    if (!a.labelled) unlabelled.push_back(j);
     l.push_back(a.left);
     r.push_back(a.right);
     d.push_back(a.disparity);
-    v.push_back(a.valid);
+    v.push_back(a.labelled ? a.valid : torch::zeros_like(a.valid));
   }
-  return {torch::stack(l), torch::stack(r), torch::stack(d), torch::stack(v)};
+  return {torch::stack(l), torch::stack(r), torch::stack(d), torch::stack(v), unlabelled};
 }
 
 TrainingBatch Trainer::take_batch(int64_t step) {
@@ -129,23 +128,11 @@ StepStats Trainer::step() {
   if (options_.freeze_batchnorm) freeze_batchnorm(*model_);
   optimizer_->zero_grad();
 
-  const auto gt = b.disparity.to(device_), valid = b.valid.to(device_);
-  SequenceLoss loss;
-  {
-    AutocastGuard autocast(options_.precision == "bf16");
-    auto out = model_->forward(b.left.to(device_), b.right.to(device_),
-                               RunSettings{options_.train_iterations, options_.max_disparity, true});
-    loss = sequence_loss(out.initial, out.iterations, gt, valid, options_.loss);
-  }
-  stats.valid_pixels = loss.valid_pixels;
-  stats.loss = loss.total.item<double>();
-  stats.loss_initial = loss.initial.item<double>();
-  stats.loss_iterative = loss.iterative.item<double>();
-  stats.epe = loss.epe.item<double>();
+  auto loss = batch_loss(b, stats);
   stats.learning_rate = schedule_.learning_rate(next_step_);
-  stats.skipped = loss.valid_pixels == 0 || !std::isfinite(stats.loss);
+  stats.skipped = (stats.valid_pixels == 0 && b.unlabelled.empty()) || !std::isfinite(stats.loss);
   if (!stats.skipped) {
-    loss.total.backward();
+    loss.backward();
     std::vector<torch::Tensor> params;
     for (const auto& p : model_->parameters()) {
       if (p.requires_grad()) params.push_back(p);
@@ -158,6 +145,48 @@ StepStats Trainer::step() {
   ++next_step_;
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return stats;
+}
+
+torch::Tensor Trainer::batch_loss(const TrainingBatch& b, StepStats& stats) {
+  const auto batch = b.left.size(0);
+  auto left = b.left.to(device_), right = b.right.to(device_);
+  torch::Tensor rows;
+  if (!b.unlabelled.empty()) {
+    // The mirrored pair (flipped right as left) gives the right view's disparity, flipped back below.
+    rows = torch::tensor(b.unlabelled, torch::kLong).to(device_);
+    const auto mirrored_left = right.index_select(0, rows).flip({3}), mirrored_right = left.index_select(0, rows).flip({3});
+    left = torch::cat({left, mirrored_left});    // [B + U, 3, H, W]
+    right = torch::cat({right, mirrored_right});
+  }
+  AutocastGuard autocast(options_.precision == "bf16");
+  auto out = model_->forward(left, right, RunSettings{options_.train_iterations, options_.max_disparity, true});
+  auto first = [&](const torch::Tensor& t) { return t.narrow(0, 0, batch); };
+  std::vector<torch::Tensor> iterations;
+  for (const auto& d : out.iterations) iterations.push_back(first(d));
+  const auto supervised = sequence_loss(first(out.initial), iterations, b.disparity.to(device_), b.valid.to(device_),
+                                        options_.loss);
+  stats.valid_pixels = supervised.valid_pixels;
+  stats.loss_initial = supervised.initial.item<double>();
+  stats.loss_iterative = supervised.iterative.item<double>();
+  stats.epe = supervised.epe.item<double>();
+  auto total = supervised.total;
+  if (!b.unlabelled.empty()) {
+    std::vector<torch::Tensor> left_d, right_d;  // initial, then each iteration: [U, 1, H, W]
+    const auto unlabelled = static_cast<int64_t>(b.unlabelled.size());
+    auto split = [&](const torch::Tensor& d) {
+      left_d.push_back(d.index_select(0, rows));
+      right_d.push_back(d.narrow(0, batch, unlabelled).flip({3}));
+    };
+    split(out.initial);
+    for (const auto& d : out.iterations) split(d);
+    const auto self = self_supervised_loss(b.left.to(device_).index_select(0, rows), b.right.to(device_).index_select(0, rows),
+                                           left_d, right_d, options_.self_supervised, options_.loss);
+    stats.loss_self_supervised = self.total.item<double>();
+    stats.photometric = self.photometric.item<double>();
+    total = total + self.total;
+  }
+  stats.loss = total.item<double>();
+  return total;
 }
 
 void Trainer::save_checkpoint(const std::string& path) const {

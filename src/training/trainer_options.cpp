@@ -53,6 +53,16 @@ void for_each_field(TrainerOptions& o, Visitor&& v) {
   v("datasets", o.datasets);
   v("scene_realistic", o.scene_realistic);
   v("scene_textures", o.scene_textures);
+  v("aug_jpeg_probability", a.jpeg_probability);
+  v("aug_jpeg_min_quality", a.jpeg_min_quality);
+  v("aug_jpeg_max_quality", a.jpeg_max_quality);
+  v("unlabelled", o.unlabelled);
+  auto& u = o.self_supervised;
+  v("self_weight", u.weight);
+  v("self_ssim_share", u.ssim_share);
+  v("self_smoothness", u.smoothness);
+  v("self_left_right", u.left_right);
+  v("self_occlusion_tolerance", u.occlusion_tolerance);
 }
 
 struct Writer {

@@ -1,10 +1,9 @@
 #include "mlg_stereo/weights/safetensors.hpp"
 
 #include <algorithm>
-#include <cstdio>
-#include <fstream>
 
 #include "detail.hpp"
+#include "mlg_stereo/common/atomic_file.hpp"
 #include "mlg_stereo/common/json.hpp"
 
 namespace mlg_stereo {
@@ -36,12 +35,6 @@ const DtypeInfo* dtype_by_type(torch::ScalarType t) {
 }
 
 const std::string kMetadataKey = "__metadata__";
-
-void write_u64_le(std::ofstream& out, uint64_t v) {
-  unsigned char b[8];
-  for (int i = 0; i < 8; ++i) b[i] = static_cast<unsigned char>(v >> (8 * i));
-  out.write(reinterpret_cast<const char*>(b), 8);
-}
 
 }  // namespace
 
@@ -77,24 +70,12 @@ void save_safetensors(const std::string& path, const TensorMap& tensors,
   std::string text = dump_json(JsonValue(std::move(header)));
   text.append((8 - text.size() % 8) % 8, ' ');  // data then starts 8-byte aligned
 
-  // Write beside the target and rename, so a crash never leaves a half-written weights file in place.
-  const std::string tmp = path + ".partial";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot open " + tmp + " for writing");
-    write_u64_le(out, text.size());
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    for (const auto& t : payload)
-      out.write(static_cast<const char*>(t.data_ptr()), static_cast<std::streamsize>(t.nbytes()));
-    if (!out.flush()) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed (disk full?)");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename " + tmp + " into place");
-  }
+  // Through a temporary name, fsync and rename: a crash never leaves a half-written weights file in place.
+  uint8_t length[8];
+  for (int i = 0; i < 8; ++i) length[i] = static_cast<uint8_t>(uint64_t(text.size()) >> (8 * i));
+  std::vector<ByteSpan> spans{{length, 8}, {text.data(), text.size()}};
+  for (const auto& t : payload) spans.push_back({t.data_ptr(), t.nbytes()});
+  write_file_atomically(path, spans);
 }
 
 namespace {
@@ -150,16 +131,25 @@ Entry parse_entry(const std::string& path, const std::string& name, const JsonVa
   return e;
 }
 
-void check_overlaps(const std::string& path, std::vector<Entry>& entries) {
+// As the reference format requires: the tensors tile the data section, in offset order, without gaps,
+// overlaps or trailing bytes (a file that hides bytes between or after its tensors is refused).
+void check_contiguous(const std::string& path, std::vector<Entry>& entries, uint64_t data_size) {
   std::sort(entries.begin(), entries.end(),
             [](const Entry& a, const Entry& b) { return a.begin != b.begin ? a.begin < b.begin : a.end < b.end; });
+  uint64_t cursor = 0;
   const Entry* prev = nullptr;
   for (const Entry& e : entries) {
-    if (e.begin == e.end) continue;  // empty tensors occupy no bytes
-    if (prev && e.begin < prev->end)
+    if (e.begin < cursor)
       throw std::runtime_error(path + ": tensors \"" + prev->name + "\" and \"" + e.name + "\" overlap");
+    if (e.begin > cursor)
+      throw std::runtime_error(path + ": " + std::to_string(e.begin - cursor) + " bytes before tensor \"" + e.name +
+                               "\" belong to no tensor (data_offsets must be contiguous)");
+    cursor = e.end;
     prev = &e;
   }
+  if (cursor != data_size)
+    throw std::runtime_error(path + ": " + std::to_string(data_size - cursor) +
+                             " trailing bytes after the last tensor belong to no tensor");
 }
 
 torch::Tensor read_tensor(detail::InputFile& file, const Entry& e, uint64_t data_start) {
@@ -186,6 +176,8 @@ SafetensorsFile load_safetensors(const std::string& path) {
     throw std::runtime_error(path + ": header length " + std::to_string(header_len) + " exceeds the file size of " +
                              std::to_string(file.size()) + " bytes (truncated file?)");
   const std::string text = file.read_string(8, header_len, "header");
+  if (text.empty() || text[0] != '{')
+    throw std::runtime_error(path + ": safetensors header must start with '{' (not a safetensors file?)");
   JsonValue header;
   try {
     header = parse_json(text);
@@ -203,7 +195,7 @@ SafetensorsFile load_safetensors(const std::string& path) {
     if (name == kMetadataKey) result.metadata = parse_metadata(path, value);
     else entries.push_back(parse_entry(path, name, value, data_size));
   }
-  check_overlaps(path, entries);
+  check_contiguous(path, entries, data_size);
   for (const Entry& e : entries) result.tensors[e.name] = read_tensor(file, e, data_start);
   return result;
 }

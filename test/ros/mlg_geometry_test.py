@@ -32,7 +32,7 @@ class MlgGeometry(unittest.TestCase):
 
     def setUp(self):
         if not self.shipped:
-            self.skipTest('%s is absent: no default model ships yet' % MODEL)
+            self.skipTest('%s is absent (the shipped model was removed from this checkout)' % MODEL)
         self.assertTrue(self.connected, 'the nodelet never subscribed to its inputs')
 
     def run_plane(self, d_raw, cx_left, cx_right, z_true):

@@ -20,6 +20,7 @@ class MlgPlumbing(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node('mlg_plumbing_test')
         cls.diag = u.DiagnosticsWatch(NS + '/stereo_depth')
+        cls.output_status = u.DiagnosticsWatch(NS + '/stereo_depth', task='output')
         # Either it loaded (the warm-up takes a while on the CPU) or it reports why not.
         cls.values = cls.diag.wait_for(lambda v, m: 'warm-up latency (ms)' in v or 'not running' in m, 180)
 
@@ -55,6 +56,10 @@ class MlgPlumbing(unittest.TestCase):
         self.assertEqual((disp.image.width, disp.image.height), (W, H))
         self.assertEqual((outs['depth'].get(stamp).width, outs['depth'].get(stamp).height), (W, H))
         self.assertEqual((outs['points'].get(stamp).width, outs['points'].get(stamp).height), (W, H))
+        # diagnostic_updater's frequency and timestamp status of the published frames counts them.
+        out = self.output_status.wait_for(lambda v, m: int(v.get('Events since startup', '0')) > 0, 10)
+        self.assertIsNotNone(out, self.output_status.values())
+        self.assertIn('Duration of window (s)', out)
         conf = u.float_array(outs['confidence'].get(stamp))
         self.assertTrue(np.all((conf >= 0) & (conf <= 1)))
         # The network's own confidence (not the 0/1 validity SGBM gets): random weights spread it.

@@ -12,6 +12,8 @@
 #include <boost/make_shared.hpp>
 #include <sensor_msgs/point_cloud2_iterator.h>
 
+#include "mlg_stereo/StereoDepthConfig.h"
+#include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/ros/camera_validation.hpp"
 #include "mlg_stereo/ros/depth_pipeline.hpp"
 #include "mlg_stereo/ros/frame_settings.hpp"
@@ -19,7 +21,7 @@
 #include "mlg_stereo/ros/message_conversion.hpp"
 #include "mlg_stereo/ros/sync_monitor.hpp"
 
-namespace ms = mlg_stereo::stereo_node;
+namespace ms = mlg_stereo::ros1;
 
 namespace {
 
@@ -234,6 +236,24 @@ TEST(FrameSettings, RangeInInputPixelsIsKeptAndOutOfRangeValuesReported) {
   notes.clear();
   EXPECT_EQ(ms::sanitize_settings(s, &notes).max_disparity, 3072);
   EXPECT_EQ(notes.size(), 1u);
+}
+
+// The .cfg cannot include C++: its ranges are checked against the core's here.
+TEST(FrameSettings, CfgRangesAreTheCoreRanges) {
+  using namespace mlg_stereo::ranges;
+  const auto lo = mlg_stereo::StereoDepthConfig::__getMin__(), hi = mlg_stereo::StereoDepthConfig::__getMax__();
+  EXPECT_EQ(lo.iterations, kMinIterations);
+  EXPECT_EQ(hi.iterations, kMaxIterations);
+  EXPECT_EQ(lo.max_disparity, kMinDisparityRange);
+  EXPECT_EQ(hi.max_disparity, kMaxDisparityRange);
+  EXPECT_EQ(lo.input_scale, 0.0);  // 0 = auto; explicit values are clamped to [kMinScale, kMaxScale]
+  EXPECT_EQ(hi.input_scale, kMaxScale);
+  EXPECT_EQ(hi.min_depth, kMaxMinDepth);
+  EXPECT_EQ(lo.max_depth, kMinMaxDepth);
+  EXPECT_EQ(hi.max_depth, kMaxMaxDepth);
+  EXPECT_EQ(hi.point_cloud_decimation, kMaxPointCloudDecimation);
+  EXPECT_EQ(hi.points_max_rate, kMaxPointsRate);
+  EXPECT_EQ(hi.max_latency_ms, kMaxLatencyMs);
 }
 
 TEST(FrameSettings, ImpossibleDepthWindowIsRefusedAndThePreviousOneKept) {

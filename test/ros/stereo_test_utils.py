@@ -152,10 +152,12 @@ def publish_until(inputs, make_pair, collector, timeout=20.0, period=0.3):
 
 
 class DiagnosticsWatch(object):
-    """The latest key/value map of the status whose name contains `name`."""
+    """The latest key/value map of the status whose name contains `name` and whose task (the part after the
+    updater's "node: " prefix) is `task`."""
 
-    def __init__(self, name='stereo_depth'):
+    def __init__(self, name='stereo_depth', task='stereo_depth'):
         self.name = name
+        self.task = task
         self.lock = threading.Lock()
         self.latest = None
         self.message = ''
@@ -164,7 +166,7 @@ class DiagnosticsWatch(object):
 
     def _cb(self, msg):
         for status in msg.status:
-            if self.name.lstrip('/') in status.name:
+            if self.name.lstrip('/') in status.name and status.name.split(': ')[-1] == self.task:
                 with self.lock:
                     self.latest = {kv.key: kv.value for kv in status.values}
                     self.message = status.message

@@ -1,5 +1,7 @@
-// A small JSON value, parser and serializer. Our own so that the core builds on machines that only have
-// libtorch; used for safetensors headers and model configuration files. The parser is meant for hostile
+// A small JSON value, parser and serializer, used for safetensors headers, model configurations and reports.
+// Our own rather than nlohmann/json: the libtorch-only build must work on a GPU machine that has PyTorch's
+// libtorch and nothing else, and PyTorch's wheels do not ship nlohmann's headers (pytorch issue
+// 181565), nor does Debian's libtorch-dev depend on nlohmann-json3-dev. The parser is meant for hostile
 // input: nesting depth and size are bounded, and every error names the byte offset where it happened.
 #pragma once
 

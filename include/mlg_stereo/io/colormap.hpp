@@ -5,11 +5,12 @@
 
 namespace mlg_stereo {
 
-// Robust maximum of the finite values: the given quantile (0..1] of the finite disparities; 0 when none.
-double robust_max(const cv::Mat& disparity, double quantile = 0.99);
+// The given quantile (0..1] of the finite values of a CV_32FC1 image (0.5: their median; 0.99: a maximum
+// that one outlier does not move); 0 when none is finite.
+double finite_quantile(const cv::Mat& image, double quantile);
 
 // disparity: CV_32FC1. Returns CV_8UC3 (BGR): 0..max_value mapped onto the turbo ramp (values outside are
-// clamped), NaN/inf black. max_value <= 0 uses robust_max(disparity), so one outlier does not darken the image.
+// clamped), NaN/inf black. max_value <= 0 uses finite_quantile(disparity, 0.99), so one outlier does not darken the image.
 cv::Mat colorize_disparity(const cv::Mat& disparity, double max_value = 0.0);
 
 // Error map for evaluation, CV_8UC3 (BGR), from CV_32FC1 prediction and ground truth (NaN = none): no

@@ -28,6 +28,25 @@ class DatasetSamples : public SampleSource {
   uint64_t seed_;
 };
 
+// Real pairs without ground truth, for the self-supervised loss: specs "KIND:ROOT" or "KIND:ROOT@FIRST..LAST"
+// (pair names compared as strings, both ends included; any dataset kind, its ground truth unused), pooled
+// and visited in a seeded random order that reshuffles every pass. Samples have labelled = false.
+class UnlabelledSamples : public SampleSource {
+ public:
+  // Throws std::invalid_argument on a malformed spec, std::runtime_error naming the root when it has no pair
+  // in the range.
+  UnlabelledSamples(const std::vector<std::string>& specs, uint64_t seed);
+
+  StereoSample sample(uint64_t index) const override;
+  std::string describe() const override;
+  size_t size() const { return entries_.size(); }
+
+ private:
+  std::vector<StereoDatasetEntry> entries_;
+  std::string description_;
+  uint64_t seed_;
+};
+
 // A dataset sample as tensors: RGB 3 x H x W in [0, 255] (grey replicated, 16-bit scaled down), disparity
 // 1 x H x W with NaN unknown, valid 1 x H x W (finite ground truth).
 StereoSample to_stereo_sample(const StereoDatasetSample& sample);

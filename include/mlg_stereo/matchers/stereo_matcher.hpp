@@ -65,5 +65,7 @@ std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec);
 // models/mlg_stereo_default.safetensors in the first share folder that has one (the folders searched for
 // configurations, in the same order); empty when none does. `searched` receives the candidates tried.
 std::string find_default_model(std::string* searched = nullptr);
+// The same, or std::runtime_error listing the places searched and what to pass instead.
+std::string require_default_model();
 
 }  // namespace mlg_stereo

@@ -8,7 +8,7 @@
 
 namespace mlg_stereo {
 
-// Widths of IGEV's upsampler that the spec keeps (architecture.md 2.7 stem, 4).
+// Widths of IGEV's upsampler that the design keeps (architecture.md 2.7 stem, 4).
 constexpr int64_t kSpxQuarterChannels = 24;
 constexpr int64_t kStem2xChannels = 32;
 

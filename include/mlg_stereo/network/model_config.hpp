@@ -36,7 +36,7 @@ struct ModelConfig {
   int64_t feature_dim = 128;        // dim: image-feature channels at all four levels
   int64_t hidden_dim = 128;         // Ch: GRU hidden and context channels
   int64_t full_image_max_tokens = 0;  // free: cap on the full-image pass (0 = none)
-  // IGEV's stem_4 fused into the 1/4 matching features (quarter_stem.hpp); 0 = none, as the spec says.
+  // IGEV's stem_4 fused into the 1/4 matching features (quarter_stem.hpp); 0 = none, as the design says.
   int64_t stem4_channels = 0;
   // LGCV
   int64_t groups = 8;

@@ -12,7 +12,7 @@
 #include "mlg_stereo/ros/stereo_frame.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 struct InputCheck {
   bool ok = false;
@@ -32,5 +32,5 @@ InputCheck check_stereo_inputs(const sensor_msgs::Image& left_image, const senso
 // T = -P_right[3] / fx_right (metres); stereo_msgs and stereo_image_proc use this sign convention.
 double baseline_from_info(const sensor_msgs::CameraInfo& right_info);
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

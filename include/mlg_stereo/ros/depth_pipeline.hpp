@@ -13,7 +13,7 @@
 #include "mlg_stereo/ros/frame_settings.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 // Which outputs have subscribers; outputs nobody listens to are not computed.
 struct OutputDemand {
@@ -47,5 +47,5 @@ DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left
                                      const OutputDemand& demand, bool rep117_depth = true,
                                      double match_budget_ms = 0.0);
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

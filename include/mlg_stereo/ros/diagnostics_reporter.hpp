@@ -1,6 +1,8 @@
 // /diagnostics for the node: rate, per-stage latency, dropped and skipped frames, inference count, device,
 // model and the settings in effect on the last frame. Published from a wall timer through force_update(),
-// so that a bag restarted under /use_sim_time (time jumping back) does not stall it.
+// so that a bag restarted under /use_sim_time (time jumping back) does not stall it. A second status,
+// "output", is diagnostic_updater's own frequency and timestamp check of the published frames (as drivers'
+// TopicDiagnostic), idle and OK while nothing subscribes.
 #pragma once
 
 #include <cstdint>
@@ -12,13 +14,14 @@
 #include <vector>
 
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <diagnostic_updater/update_functions.h>
 #include <ros/node_handle.h>
 
 #include "mlg_stereo/ros/depth_pipeline.hpp"
 #include "mlg_stereo/ros/frame_settings.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 struct FrameReport {
   FrameSettings settings;              // the snapshot the frame was computed with
@@ -29,6 +32,7 @@ struct FrameReport {
   OutputDemand published;
   std::map<std::string, double> stage_ms;
   double input_age_ms = 0;             // ros::Time::now() - stamp at publication
+  ros::Time stamp;                     // of the input pair (and of every output)
   double latency_ms = 0;               // arrival of the pair to the end of publication
   bool over_budget = false;            // latency_ms beyond max_latency_ms
 };
@@ -55,6 +59,7 @@ class DiagnosticsReporter {
 
  private:
   void fill(diagnostic_updater::DiagnosticStatusWrapper& status);
+  void fill_output(diagnostic_updater::DiagnosticStatusWrapper& status);
   double rate_hz(const ros::WallTime& now) const;
 
   mutable std::mutex mutex_;
@@ -73,12 +78,18 @@ class DiagnosticsReporter {
   std::uint64_t inferences_ = 0;
   std::uint64_t bad_inputs_ = 0;
   std::uint64_t without_subscriber_ = 0;
+  std::uint64_t frames_since_output_status_ = 0;
   std::map<std::string, std::uint64_t> published_;
   std::string last_bad_input_;
 
+  // Expected output rate (private params diagnostic_min_rate, diagnostic_max_rate; default: any) and the
+  // acceptable input age (diagnostic_min_age, diagnostic_max_age in s; default -1 .. 5 as TopicDiagnostic).
+  double min_rate_ = 0, max_rate_ = 0;
+  diagnostic_updater::FrequencyStatus rate_status_;
+  diagnostic_updater::TimeStampStatus stamp_status_;
   diagnostic_updater::Updater updater_;
   ros::WallTimer timer_;
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

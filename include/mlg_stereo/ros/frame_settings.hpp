@@ -6,7 +6,7 @@
 #include <vector>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 struct FrameSettings {
   int iterations = 32;                // refinement iterations of iterative matchers, 1..64
@@ -25,5 +25,5 @@ struct FrameSettings {
 FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std::string>* notes,
                                 const FrameSettings& previous = FrameSettings());
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -13,7 +13,7 @@
 #include "mlg_stereo/ros/stereo_frame.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 class InferenceWorker {
  public:
@@ -45,5 +45,5 @@ class InferenceWorker {
   std::thread thread_;  // last: starts after every other member exists
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

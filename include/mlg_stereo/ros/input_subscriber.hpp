@@ -21,7 +21,7 @@
 #include "mlg_stereo/ros/sync_monitor.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 // Resolved names of left/image_rect, left/camera_info, right/image_rect, right/camera_info under nh.
 InputTopics resolve_input_topics(const ros::NodeHandle& nh);
@@ -69,5 +69,5 @@ class InputSubscriber {
   std::unique_ptr<message_filters::Synchronizer<ApproxPolicy>> approx_sync_;
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -9,7 +9,7 @@
 #include <ros/time.h>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 class KeyedThrottle {
  public:
@@ -30,5 +30,5 @@ class KeyedThrottle {
   std::map<std::string, ros::WallTime> last_;
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

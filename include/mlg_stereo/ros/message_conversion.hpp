@@ -11,7 +11,7 @@
 #include <stereo_msgs/DisparityImage.h>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 bool is_supported_encoding(const std::string& encoding);
 const char* supported_encodings_text();
@@ -63,5 +63,5 @@ cv::Mat depth_from_msg(const sensor_msgs::Image& msg);
 // Organised x, y, z, rgb cloud -> CV_32FC3 points and CV_8UC3 BGR colours of height x width.
 void cloud_from_msg(const sensor_msgs::PointCloud2& msg, cv::Mat* points, cv::Mat* bgr);
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -8,7 +8,7 @@
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 struct StaticParams {
   MatcherSpec matcher;                       // backend, model, config, device, precision, num_threads
@@ -17,7 +17,7 @@ struct StaticParams {
   double approximate_sync_max_interval = 0;  // seconds, 0 = the policy's default (unbounded)
   std::string image_transport = "raw";
   std::string depth_encoding = "32FC1";      // 32FC1 (metres, NaN) | 16UC1 (millimetres, 0)
-  bool depth_rep117 = true;                  // 32FC1: +Inf far, -Inf near, NaN no match; false: NaN only
+  bool depth_rep117 = true;  // 32FC1: +Inf far, -Inf near, NaN no match; false: NaN only (always for 16UC1)
   double sync_warning_timeout = 5.0;         // seconds without a synchronized set before explaining why
   int warmup_width = 320;                    // size of the dummy pair matched once at start
   int warmup_height = 256;
@@ -26,5 +26,5 @@ struct StaticParams {
 // Reads ~backend, ~model, ... Returns an empty string, or why the parameters cannot be used.
 std::string read_static_params(const ros::NodeHandle& private_nh, StaticParams* params);
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -15,7 +15,7 @@
 #include "mlg_stereo/ros/depth_pipeline.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 class OutputPublishers {
  public:
@@ -42,5 +42,5 @@ class OutputPublishers {
   image_transport::Publisher disparity_image_;
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

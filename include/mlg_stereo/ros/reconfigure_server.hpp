@@ -17,7 +17,7 @@
 #include "mlg_stereo/StereoDepthConfig.h"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 // One note per int/double parameter of `config` outside the .cfg range, e.g.
 // "parameter /ns/node/iterations = 500 is outside [1, 64]; using 64". `ns` prefixes the names.
@@ -53,5 +53,5 @@ class ReconfigureServer {
   std::vector<std::string> initial_notes_;
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -25,7 +25,7 @@
 #include "mlg_stereo/ros/sync_monitor.hpp"
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 class StereoDepthNode {
  public:
@@ -77,5 +77,5 @@ class StereoDepthNode {
   ros::WallTimer sync_timer_;
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

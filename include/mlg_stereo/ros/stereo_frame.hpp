@@ -8,7 +8,7 @@
 #include <sensor_msgs/Image.h>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 struct StereoFrame {
   sensor_msgs::ImageConstPtr left_image;
@@ -26,5 +26,5 @@ struct InputTopics {
   std::string right_info;
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

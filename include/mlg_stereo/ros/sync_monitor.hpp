@@ -11,7 +11,7 @@
 #include <ros/time.h>
 
 namespace mlg_stereo {
-namespace stereo_node {
+namespace ros1 {
 
 struct SyncReport {
   bool missing_topic = false;  // some input never arrives (vs. all arrive with stamps that never match)
@@ -50,5 +50,5 @@ class SyncMonitor {
   ros::WallTime last_report_;
 };
 
-}  // namespace stereo_node
+}  // namespace ros1
 }  // namespace mlg_stereo

@@ -1,6 +1,6 @@
 // Training augmentation after IGEV/RAFT-Stereo's augmentor: random spatial scale with stretch, random crop,
 // small vertical jitter of the right view, colour jitter (symmetric or per view), and occluding rectangles
-// painted into the right view. Deterministic per (seed, index), libtorch only.
+// painted into the right view, JPEG artefacts. Deterministic per (seed, index), libtorch only.
 #pragma once
 
 #include <cstdint>
@@ -25,7 +25,16 @@ struct AugmentationOptions {
   double asymmetric_probability = 0.2;
   // RAFT's eraser: 1-2 rectangles of 50-100 px filled with the right view's mean colour.
   double eraser_probability = 0.5;
+  // JPEG compression of both views at one quality drawn from [min, max] (jpeg_artefacts.hpp), last, as a
+  // camera or image transport would apply it. 0 keeps earlier runs' data unchanged.
+  double jpeg_probability = 0.0;
+  int64_t jpeg_min_quality = 30, jpeg_max_quality = 95;
 };
+
+// The options for pairs trained by the photometric loss (no ground truth): the right view must stay a
+// re-rendering of the left one, so no row jitter, no painted rectangles, one colour draw for both views and
+// no extra compression (real frames bring their own).
+AugmentationOptions photometric_augmentation(AugmentationOptions options);
 
 // Returns a crop_height x crop_width sample. Disparity is scaled with x; a pixel stays valid only where its
 // whole bilinear footprint was valid and on one surface (so no fake disparities appear at edges).

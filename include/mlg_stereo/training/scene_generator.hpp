@@ -79,6 +79,8 @@ struct StereoSample {
   // [1, H, W] int64: which surface each left pixel shows (0 = back plane, then the layers in drawing order).
   // Object boundaries for boundary-aware losses, and what the exactness tests erode by.
   torch::Tensor surface;
+  // false: a real pair without ground truth (disparity and valid all zero), trained by the photometric loss.
+  bool labelled = true;
 };
 
 class SceneGenerator {

@@ -15,6 +15,7 @@
 #include "mlg_stereo/training/augmentation.hpp"
 #include "mlg_stereo/training/one_cycle_schedule.hpp"
 #include "mlg_stereo/training/sample_source.hpp"
+#include "mlg_stereo/training/self_supervised_loss.hpp"
 #include "mlg_stereo/training/sequence_loss.hpp"
 
 namespace mlg_stereo {
@@ -40,6 +41,10 @@ struct TrainerOptions {
   std::vector<std::string> datasets;  // "KIND:ROOT" entries mixed with the generated scenes (need OpenCV)
   bool scene_realistic = false;       // realistic_scene_options() for the generated scenes
   std::vector<std::string> scene_textures;  // photo texture folders (need OpenCV; with scene_realistic)
+  // Real pairs without ground truth ("KIND:ROOT[@FIRST..LAST]", need OpenCV), mixed in turn with the rest
+  // and trained by the self-supervised loss.
+  std::vector<std::string> unlabelled;
+  SelfSupervisedLossOptions self_supervised;
 };
 
 std::string trainer_options_to_json(const TrainerOptions& options);
@@ -49,6 +54,8 @@ TrainerOptions trainer_options_from_json(const std::string& text, const std::str
 struct StepStats {
   int64_t step = 0;  // the step just taken (0-based)
   double loss = 0, loss_initial = 0, loss_iterative = 0, epe = 0;
+  double loss_self_supervised = 0;  // weighted; 0 when the batch has no unlabelled pair
+  double photometric = 0;           // of the unlabelled pairs' last prediction (0..1 image units)
   double learning_rate = 0, grad_norm = 0;
   int64_t valid_pixels = 0;
   bool skipped = false;  // no valid pixel or a non-finite loss: no update
@@ -57,6 +64,7 @@ struct StepStats {
 
 struct TrainingBatch {
   torch::Tensor left, right, disparity, valid;  // B x 3 x H x W (0..255), B x 1 x H x W
+  std::vector<int64_t> unlabelled;              // rows without ground truth (self-supervised)
 };
 
 class Trainer {
@@ -82,6 +90,8 @@ class Trainer {
 
  private:
   TrainingBatch take_batch(int64_t step);
+  // The supervised and self-supervised losses of one batch, summed (differentiable); fills stats.
+  torch::Tensor batch_loss(const TrainingBatch& b, StepStats& stats);
 
   MlgStereo model_;
   TrainerOptions options_;

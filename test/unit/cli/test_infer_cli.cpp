@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "../test_support.hpp"
 #include "cli_test_support.hpp"
 
 namespace {
@@ -20,10 +21,6 @@ namespace fs = std::filesystem;
 class Cli : public ::testing::Test {
  protected:
   void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / ("mlg_stereo_cli_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
     // Textured colour pair with a constant 9 px shift.
     cv::Mat texture(96, 140, CV_8UC3);
     cv::randu(texture, cv::Scalar::all(0), cv::Scalar::all(256));
@@ -33,15 +30,11 @@ class Cli : public ::testing::Test {
     std::ofstream(file("garbage.png")) << "not an image";
     std::ofstream(file("bad_calib.txt")) << "cam0=[500 0 64; 0 500 48; 0 0 1]\ncam1=[500 0 64; 0 500 48; 0 0 1]\n";
   }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
+  std::string file(const std::string& name) const { return dir_.file(name); }
   std::string pair() const { return "--left " + file("left.png") + " --right " + file("right.png"); }
   std::string sgbm() const { return "infer --backend sgbm " + pair() + " --max-disp 32 --out " + file("out"); }
 
-  fs::path dir_;
+  mlg_stereo::test::ScratchDir dir_;
 };
 
 void expect_failure(const CliResult& r, int code, const std::string& fragment) {

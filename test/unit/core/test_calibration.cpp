@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "mlg_stereo/io/calibration.hpp"
-#include "test_helpers.hpp"
+#include "synthetic_pairs.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -32,7 +32,7 @@ const char* kKittiObject =
     "7.402527e-03 4.351614e-03 9.999631e-01\n";
 
 void expect_error(const std::string& path, const std::string& text, const std::string& fragment) {
-  test::write_text(path, text);
+  test::write_file(path, text);
   try {
     load_calibration(path);
     FAIL() << "accepted, expected an error about " << fragment;
@@ -45,7 +45,7 @@ void expect_error(const std::string& path, const std::string& text, const std::s
 
 TEST(Calibration, Middlebury) {
   ScratchDir dir;
-  test::write_text(dir.file("calib.txt"), kMiddlebury);
+  test::write_file(dir.file("calib.txt"), kMiddlebury);
   const StereoCalibration c = load_calibration(dir.file("calib.txt"));
   EXPECT_DOUBLE_EQ(c.fx, 1000.5);
   EXPECT_DOUBLE_EQ(c.fy, 1001);
@@ -70,7 +70,7 @@ TEST(Calibration, MiddleburyErrorsNameKey) {
 
 TEST(Calibration, KittiObject) {
   ScratchDir dir;
-  test::write_text(dir.file("000000.txt"), kKittiObject);
+  test::write_file(dir.file("000000.txt"), kKittiObject);
   const StereoCalibration c = load_calibration(dir.file("000000.txt"));
   EXPECT_DOUBLE_EQ(c.fx, 721.5377);
   EXPECT_DOUBLE_EQ(c.cx_left, 609.5593);
@@ -88,7 +88,7 @@ TEST(Calibration, KittiRawCamToCam) {
       "1.728540e+02 2.163791e-01 0.000000e+00 0.000000e+00 1.000000e+00 2.745884e-03\n"
       "P_rect_03: 7.215377e+02 0.000000e+00 6.095593e+02 -3.395242e+02 0.000000e+00 7.215377e+02 "
       "1.728540e+02 2.199936e+00 0.000000e+00 0.000000e+00 1.000000e+00 2.729905e-03\n";
-  test::write_text(dir.file("calib_cam_to_cam.txt"), text);
+  test::write_file(dir.file("calib_cam_to_cam.txt"), text);
   const StereoCalibration c = load_calibration(dir.file("calib_cam_to_cam.txt"));
   EXPECT_NEAR(c.baseline_m, 0.53272, 1e-4);
   const std::string broken = text.substr(0, text.find("P_rect_03")) + "P_rect_03: 7.2e+02 0 6.0e+02\n";

@@ -13,7 +13,7 @@
 #include "mlg_stereo/io/disparity_png.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/stereo_datasets.hpp"
-#include "test_helpers.hpp"
+#include "synthetic_pairs.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -22,12 +22,6 @@ namespace fs = std::filesystem;
 using test::ScratchDir;
 using test::shared_data;
 
-#define REQUIRE_SHARED(relative)                                                                        \
-  do {                                                                                                  \
-    if (!fs::exists(shared_data(relative)))                                                             \
-      GTEST_SKIP() << "../shared/data absent: " << shared_data(relative) << " not found, test skipped"; \
-  } while (0)
-
 int64_t count_nan(const cv::Mat& m) {
   int64_t n = 0;
   for (int r = 0; r < m.rows; ++r)
@@ -35,17 +29,9 @@ int64_t count_nan(const cv::Mat& m) {
   return n;
 }
 
-std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "(no exception)";
-}
 
 TEST(StereoDatasets, Middlebury2001ScenesSizesAndScale) {
-  REQUIRE_SHARED("middlebury2001");
+  MLG_REQUIRE_SHARED("middlebury2001");
   const auto entries = list_stereo_dataset(StereoDatasetKind::Middlebury2001, shared_data("middlebury2001"));
   const std::map<std::string, cv::Size> sizes{{"barn2", {430, 381}},    {"bull", {433, 381}},
                                               {"poster", {435, 383}},   {"sawtooth", {434, 380}},
@@ -72,7 +58,7 @@ TEST(StereoDatasets, Middlebury2001ScenesSizesAndScale) {
 }
 
 TEST(StereoDatasets, SceneFlowSampleOrientationAndMask) {
-  REQUIRE_SHARED("sceneflow_sample");
+  MLG_REQUIRE_SHARED("sceneflow_sample");
   const auto entries = list_stereo_dataset(StereoDatasetKind::SceneFlow, shared_data("sceneflow_sample"));
   ASSERT_EQ(entries.size(), 1u);
   EXPECT_EQ(entries[0].name, "A-0032-0006");
@@ -111,7 +97,7 @@ TEST(StereoDatasets, SceneFlowSampleOrientationAndMask) {
 }
 
 TEST(StereoDatasets, MiddEval3ImagesWithoutGroundTruth) {
-  REQUIRE_SHARED("middeval3_q_images");
+  MLG_REQUIRE_SHARED("middeval3_q_images");
   const auto entries = list_stereo_dataset(StereoDatasetKind::MiddEval3, shared_data("middeval3_q_images"));
   ASSERT_EQ(entries.size(), 12u);
   EXPECT_EQ(entries[0].name, "Adirondack");
@@ -123,7 +109,7 @@ TEST(StereoDatasets, MiddEval3ImagesWithoutGroundTruth) {
 }
 
 TEST(StereoDatasets, Eth3dGreyStoredAsRgbBecomesGrey) {
-  REQUIRE_SHARED("eth3d_two_view_images");
+  MLG_REQUIRE_SHARED("eth3d_two_view_images");
   const auto entries = list_stereo_dataset(StereoDatasetKind::Eth3dTwoView, shared_data("eth3d_two_view_images"));
   ASSERT_EQ(entries.size(), 27u);
   EXPECT_EQ(entries[0].name, "delivery_area_1l");
@@ -176,17 +162,17 @@ TEST(StereoDatasets, Kitti2015SyntheticTree) {
 TEST(StereoDatasets, ErrorsNameTheFile) {
   ScratchDir dir;
   const std::string missing = dir.file("nowhere");
-  EXPECT_NE(message_of([&] { list_stereo_dataset(StereoDatasetKind::MiddEval3, missing); }).find(missing),
+  EXPECT_NE(test::error_of([&] { list_stereo_dataset(StereoDatasetKind::MiddEval3, missing); }).find(missing),
             std::string::npos);
 
   // Middlebury 2001 scene without a scale entry: the message names datasets.xml.
   fs::create_directories(dir.path() / "mb" / "cones");
-  test::write_text(dir.file("mb/datasets.xml"),
+  test::write_file(dir.file("mb/datasets.xml"),
                    "<?xml version=\"1.0\"?>\n<opencv_storage>\n<datasets>\n<!-- name -->\n tsukuba \"16\" \"0\"\n"
                    "</datasets>\n</opencv_storage>\n");
   const cv::Mat grey(3, 3, CV_8UC1, cv::Scalar(40));
   for (const char* f : {"im2.png", "im6.png", "disp2.png"}) write_image(dir.file(std::string("mb/cones/") + f), grey);
-  const std::string msg = message_of([&] { list_stereo_dataset(StereoDatasetKind::Middlebury2001, dir.file("mb")); });
+  const std::string msg = test::error_of([&] { list_stereo_dataset(StereoDatasetKind::Middlebury2001, dir.file("mb")); });
   EXPECT_NE(msg.find("datasets.xml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("cones"), std::string::npos) << msg;
 
@@ -197,7 +183,7 @@ TEST(StereoDatasets, ErrorsNameTheFile) {
   auto entries = list_stereo_dataset(StereoDatasetKind::MiddEval3, dir.file("ev"));
   ASSERT_EQ(entries.size(), 1u);
   fs::remove(dir.file("ev/scene/im1.png"));
-  EXPECT_NE(message_of([&] { read_stereo_sample(entries[0]); }).find("im1.png"), std::string::npos);
+  EXPECT_NE(test::error_of([&] { read_stereo_sample(entries[0]); }).find("im1.png"), std::string::npos);
 }
 
 TEST(StereoDatasets, SequencesInBothLayouts) {
@@ -231,7 +217,7 @@ TEST(StereoDatasets, KindNamesRoundTrip) {
 }
 
 TEST(DatasetSamples, Middlebury2001AsATrainingSource) {
-  REQUIRE_SHARED("middlebury2001");
+  MLG_REQUIRE_SHARED("middlebury2001");
   const auto source = DatasetSamples::from_spec("middlebury2001:" + shared_data("middlebury2001"), 3);
   ASSERT_EQ(source.size(), 6u);
   // One pass visits every scene once; tsukuba (384 x 288, the only one of that size) appears exactly once.
@@ -255,11 +241,46 @@ TEST(DatasetSamples, Middlebury2001AsATrainingSource) {
 }
 
 TEST(DatasetSamples, SpecErrorsNameTheProblem) {
-  EXPECT_NE(message_of([] { DatasetSamples::from_spec("middlebury2001", 0); }).find("KIND:ROOT"), std::string::npos);
-  EXPECT_NE(message_of([] { DatasetSamples::from_spec("nosuch:/tmp", 0); }).find("nosuch"), std::string::npos);
+  EXPECT_NE(test::error_of([] { DatasetSamples::from_spec("middlebury2001", 0); }).find("KIND:ROOT"), std::string::npos);
+  EXPECT_NE(test::error_of([] { DatasetSamples::from_spec("nosuch:/tmp", 0); }).find("nosuch"), std::string::npos);
   ScratchDir dir;
-  EXPECT_NE(message_of([&] { DatasetSamples::from_spec("kitti2015:" + dir.file("absent"), 0); }).find("absent"),
+  EXPECT_NE(test::error_of([&] { DatasetSamples::from_spec("kitti2015:" + dir.file("absent"), 0); }).find("absent"),
             std::string::npos);
+}
+
+TEST(UnlabelledSamples, RangeOfNamesFromSeveralFoldersWithoutGroundTruth) {
+  ScratchDir dir;
+  fs::create_directories(dir.path() / "k");
+  for (int i = 0; i < 5; ++i) {
+    const cv::Mat grey(20, 30, CV_8UC1, cv::Scalar(10 * i));
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.png", i);
+    write_image(dir.file(std::string("k/I1_") + name), grey);
+    write_image(dir.file(std::string("k/I2_") + name), grey);
+  }
+  fs::create_directories(dir.path() / "lr" / "left");
+  fs::create_directories(dir.path() / "lr" / "right");
+  const cv::Mat colour(24, 32, CV_8UC3, cv::Scalar(200, 100, 50));
+  write_image(dir.file("lr/left/50.png"), colour);
+  write_image(dir.file("lr/right/50.png"), colour);
+  const UnlabelledSamples source({"sequence:" + dir.file("k") + "@000001..000003", "sequence:" + dir.file("lr")}, 4);
+  ASSERT_EQ(source.size(), 4u);  // frames 1, 2, 3 and the one colour pair
+  std::map<int, int> seen;       // grey level (frame * 10) or 255 for the colour pair -> visits in one pass
+  for (uint64_t i = 0; i < 4; ++i) {
+    const auto s = source.sample(i);
+    EXPECT_FALSE(s.labelled);
+    EXPECT_EQ(s.valid.sum().item<double>(), 0.0);
+    ASSERT_EQ(s.left.size(0), 3);
+    ++seen[s.left.size(1) == 24 ? 255 : static_cast<int>(s.left[0][0][0].item<float>())];
+  }
+  EXPECT_EQ(seen, (std::map<int, int>{{10, 1}, {20, 1}, {30, 1}, {255, 1}}));
+  EXPECT_NE(source.describe().find("3 pairs"), std::string::npos);
+  EXPECT_NE(test::error_of([&] { UnlabelledSamples({"sequence:" + dir.file("k") + "@000007..000009"}, 0); })
+                .find("000007..000009"),
+            std::string::npos);
+  EXPECT_NE(test::error_of([&] { UnlabelledSamples({"sequence:" + dir.file("k") + "@000001"}, 0); }).find("FIRST..LAST"),
+            std::string::npos);
+  EXPECT_NE(test::error_of([] { UnlabelledSamples({"karlsruhe"}, 0); }).find("KIND:ROOT"), std::string::npos);
 }
 
 }  // namespace

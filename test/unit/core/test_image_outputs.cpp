@@ -11,7 +11,7 @@
 #include "mlg_stereo/io/disparity_png.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/ply.hpp"
-#include "test_helpers.hpp"
+#include "synthetic_pairs.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -32,9 +32,9 @@ void expect_read_error(const std::string& path, const std::string& fragment) {
 TEST(ImageIo, ErrorsNameTheFileAndTheCause) {
   ScratchDir dir;
   expect_read_error(dir.file("missing.png"), "not found");
-  test::write_text(dir.file("empty.png"), "");
+  test::write_file(dir.file("empty.png"), "");
   expect_read_error(dir.file("empty.png"), "empty");
-  test::write_text(dir.file("garbage.png"), "this is not a png");
+  test::write_file(dir.file("garbage.png"), "this is not a png");
   expect_read_error(dir.file("garbage.png"), "decode");
   expect_read_error(dir.path().string(), "not a regular file");
 }
@@ -113,7 +113,7 @@ TEST(Colormap, InvalidIsBlackAndRangeIsRobust) {
   for (int i = 0; i < 100; ++i) d.at<float>(i / 10, i % 10) = static_cast<float>(i);
   d.at<float>(0, 0) = std::nanf("");
   d.at<float>(9, 9) = 1e6f;  // one outlier must not compress the ramp
-  EXPECT_NEAR(robust_max(d, 0.99), 98.0, 1e-6);
+  EXPECT_NEAR(finite_quantile(d, 0.99), 98.0, 1e-6);
   const cv::Mat c = colorize_disparity(d);
   ASSERT_EQ(c.type(), CV_8UC3);
   ASSERT_EQ(c.size(), d.size());
@@ -129,7 +129,7 @@ TEST(Colormap, InvalidIsBlackAndRangeIsRobust) {
 TEST(Colormap, AllInvalidIsBlack) {
   const cv::Mat d(3, 3, CV_32FC1, cv::Scalar(std::nanf("")));
   EXPECT_EQ(cv::countNonZero(colorize_disparity(d).reshape(1)), 0);
-  EXPECT_EQ(robust_max(d), 0.0);
+  EXPECT_EQ(finite_quantile(d, 0.5), 0.0);
 }
 
 TEST(Ply, SkipsNanPointsAndWritesBinaryLittleEndian) {
@@ -139,7 +139,7 @@ TEST(Ply, SkipsNanPointsAndWritesBinaryLittleEndian) {
   points.at<cv::Vec3f>(1, 1) = cv::Vec3f(-0.5f, 0.25f, 8.f);
   cv::Mat colors(2, 2, CV_8UC3, cv::Scalar(10, 20, 30));  // BGR
   EXPECT_EQ(write_ply(dir.file("c.ply"), points, colors), 3u);
-  const std::string bytes = test::read_bytes(dir.file("c.ply"));
+  const std::string bytes = test::read_file(dir.file("c.ply"));
   const std::string end = "end_header\n";
   const auto body = bytes.find(end) + end.size();
   const std::string header = bytes.substr(0, body);

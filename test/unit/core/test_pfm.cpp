@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "mlg_stereo/io/pfm.hpp"
-#include "test_helpers.hpp"
+#include "synthetic_pairs.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -43,22 +43,22 @@ cv::Mat reference() { return (cv::Mat_<float>(2, 2) << 1, 2, 3, 4); }
 
 TEST(Pfm, ReadsLittleEndianBottomToTop) {
   ScratchDir dir;
-  test::write_text(dir.file("le.pfm"), two_by_two(false));
+  test::write_file(dir.file("le.pfm"), two_by_two(false));
   expect_two_by_two(read_pfm(dir.file("le.pfm")));
 }
 
 TEST(Pfm, ReadsBigEndian) {
   ScratchDir dir;
-  test::write_text(dir.file("be.pfm"), two_by_two(true));
+  test::write_file(dir.file("be.pfm"), two_by_two(true));
   expect_two_by_two(read_pfm(dir.file("be.pfm")));
 }
 
 TEST(Pfm, WritesExactBytesInBothOrders) {
   ScratchDir dir;
   write_pfm(dir.file("le.pfm"), reference());
-  EXPECT_EQ(test::read_bytes(dir.file("le.pfm")), two_by_two(false));
+  EXPECT_EQ(test::read_file(dir.file("le.pfm")), two_by_two(false));
   write_pfm(dir.file("be.pfm"), reference(), true);
-  EXPECT_EQ(test::read_bytes(dir.file("be.pfm")), two_by_two(true));
+  EXPECT_EQ(test::read_file(dir.file("be.pfm")), two_by_two(true));
   expect_two_by_two(read_pfm(dir.file("be.pfm")));
 }
 
@@ -80,7 +80,7 @@ TEST(Pfm, ColourRoundTripKeepsChannelOrder) {
   cv::randu(m, cv::Scalar::all(-100), cv::Scalar::all(100));
   for (bool be : {false, true}) {
     write_pfm(dir.file("c.pfm"), m, be);
-    const std::string bytes = test::read_bytes(dir.file("c.pfm"));
+    const std::string bytes = test::read_file(dir.file("c.pfm"));
     EXPECT_EQ(bytes.substr(0, 3), "PF\n");
     const cv::Mat back = read_pfm(dir.file("c.pfm"));
     ASSERT_EQ(back.type(), CV_32FC3);
@@ -92,12 +92,12 @@ TEST(Pfm, HeaderWithExtraWhitespaceAndScaleMagnitude) {
   ScratchDir dir;
   std::string s = "Pf\n2   2\n-0.00390625\n";
   for (float v : {3.f, 4.f, 1.f, 2.f}) s += float_bytes(v, false);
-  test::write_text(dir.file("ws.pfm"), s);
+  test::write_file(dir.file("ws.pfm"), s);
   expect_two_by_two(read_pfm(dir.file("ws.pfm")));
 }
 
 void expect_error(const std::string& path, const std::string& contents, const std::string& fragment) {
-  test::write_text(path, contents);
+  test::write_file(path, contents);
   try {
     read_pfm(path);
     FAIL() << "accepted: " << fragment;

@@ -9,7 +9,7 @@
 #include "mlg_stereo/matchers/scaled_matching.hpp"
 #include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
-#include "test_helpers.hpp"
+#include "synthetic_pairs.hpp"
 
 namespace mlg_stereo {
 namespace {

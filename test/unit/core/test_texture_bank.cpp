@@ -6,7 +6,7 @@
 
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/texture_bank_loader.hpp"
-#include "test_helpers.hpp"
+#include "synthetic_pairs.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -27,7 +27,7 @@ TEST(TextureBank, TakesColourPhotosReducesLargeOnesSkipsMapsAndFlatImages) {
   write_image(dir.file("a/brick_norm.png"), noise_image(64, 64));   // normal map: not a colour texture
   write_image(dir.file("a/flat.png"), cv::Mat(64, 64, CV_8UC3, cv::Scalar(90, 90, 90)));  // no contrast
   write_image(dir.file("a/tiny.png"), noise_image(20, 20));         // too small
-  test::write_text(dir.file("a/broken.jpg"), "not an image");      // undecodable: skipped
+  test::write_file(dir.file("a/broken.jpg"), "not an image");      // undecodable: skipped
   const TextureBank bank = load_texture_bank({dir.file("a")});
   ASSERT_EQ(bank.images.size(), 2u);
   EXPECT_EQ(bank.images[0].sizes().vec(), (std::vector<int64_t>{3, 160, 320}));  // a/brick.jpg sorts first

@@ -10,7 +10,7 @@
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/matchers/torchscript_matcher.hpp"
-#include "test_helpers.hpp"
+#include "synthetic_pairs.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -57,11 +57,11 @@ class TorchScript : public ::testing::Test {
   static void SetUpTestSuite() {
     folder_ = std::filesystem::temp_directory_path() / ("mlg_stereo_ts_" + std::to_string(::getpid()));
     std::filesystem::create_directories(folder_);
-    test::write_text(file("make.py"), kScript);
+    test::write_file(file("make.py"), kScript);
     const std::string cmd = python() + " " + file("make.py") + " " + folder_.string() + " > " + file("log.txt") +
                             " 2>&1";
     const int rc = std::system(cmd.c_str());
-    log_ = test::read_bytes(file("log.txt"));
+    log_ = test::read_file(file("log.txt"));
     have_torch_ = rc == 0;
   }
   static void TearDownTestSuite() {
@@ -127,9 +127,17 @@ TEST_F(TorchScript, GreyInputIsReplicated) {
   EXPECT_EQ(r.disparity.at<float>(2, 2), grey.at<uchar>(2, 2));
 }
 
-TEST_F(TorchScript, Bfloat16Precision) {
+TEST_F(TorchScript, Bfloat16PrecisionNeedsCuda) {
+  // Reduced precision on the CPU is refused by every backend (common/compute_options).
+  test::expect_error([&] { make("red", "bf16"); }, "precision 'bf16'", {"needs a CUDA device"});
+  if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device: the bf16 run itself needs one";
+  MatcherSpec spec;
+  spec.backend = "torchscript";
+  spec.model = file("red.pt");
+  spec.device = "cuda";
+  spec.precision = "bf16";
   // 0..255 integers are exact in bfloat16 (8 significant bits).
-  const MatchResult r = make("red", "bf16")->match(left_, right_, MatchOptions{});
+  const MatchResult r = create_matcher(spec)->match(left_, right_, MatchOptions{});
   EXPECT_EQ(r.disparity.at<float>(4, 4), left_.at<cv::Vec3b>(4, 4)[2]);
 }
 
@@ -145,7 +153,7 @@ TEST_F(TorchScript, WrongOutputsAreErrors) {
 }
 
 TEST_F(TorchScript, MissingOrBrokenFileNamesIt) {
-  test::write_text(file("broken.pt"), "not a zip archive");
+  test::write_file(file("broken.pt"), "not a zip archive");
   for (const char* name : {"absent", "broken"}) {
     try {
       make(name);
@@ -161,10 +169,10 @@ TEST_F(TorchScript, BadDeviceAndPrecision) {
   spec.backend = "torchscript";
   spec.model = file("red.pt");
   spec.precision = "int8";
-  EXPECT_THROW(create_matcher(spec), std::runtime_error);
+  test::expect_error([&] { create_matcher(spec); }, "precision 'int8'", {"fp32, fp16 or bf16"});
   spec.precision = "fp32";
   spec.device = "tpu";
-  EXPECT_THROW(create_matcher(spec), std::runtime_error);
+  test::expect_error([&] { create_matcher(spec); }, "device 'tpu'", {"cpu, cuda or cuda:N"});
 }
 
 }  // namespace

@@ -3,9 +3,9 @@
 #include <gtest/gtest.h>
 
 #include "lgcv_test_reference.hpp"
-#include "mlg_stereo/network/attention_ops.hpp"
+#include "mlg_stereo/network/ops/attention_ops.hpp"
 #include "mlg_stereo/network/constant_cache.hpp"
-#include "mlg_stereo/network/cpu_attention_kernel.hpp"
+#include "mlg_stereo/network/ops/cpu_attention_kernel.hpp"
 
 namespace {
 

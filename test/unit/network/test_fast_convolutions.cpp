@@ -3,10 +3,10 @@
 #include <gtest/gtest.h>
 
 #include "mlg_stereo/network/basic_conv3d.hpp"
-#include "mlg_stereo/network/cpu_volume_kernels.hpp"
+#include "mlg_stereo/network/ops/cpu_volume_kernels.hpp"
 #include "mlg_stereo/network/disparity_head.hpp"
-#include "mlg_stereo/network/doubling_transposed_conv.hpp"
-#include "mlg_stereo/network/linear_layer.hpp"
+#include "mlg_stereo/network/ops/doubling_transposed_conv.hpp"
+#include "mlg_stereo/network/ops/linear_layer.hpp"
 
 namespace {
 

@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "mlg_stereo/network/correlation.hpp"
-#include "mlg_stereo/network/cpu_volume_kernels.hpp"
+#include "mlg_stereo/network/ops/cpu_volume_kernels.hpp"
 
 namespace {
 

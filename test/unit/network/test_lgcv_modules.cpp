@@ -1,5 +1,5 @@
-// Initial disparity, parameter counts against shared/design/estimate.py, GCV chunking and the LGCV's shapes
-// and checkpoint keys.
+// Initial disparity, parameter counts against the design notes' parameter counter (estimate.py, kept with
+// the design notes outside this repository), GCV chunking and the LGCV's shapes and checkpoint keys.
 #include <gtest/gtest.h>
 
 #include "lgcv_test_reference.hpp"
@@ -37,7 +37,7 @@ TEST(LgcvInitialDisparity, ClassifierOutputInRange) {
   EXPECT_LE(d0.max().item<double>(), 15.0);
 }
 
-// Expected values are estimate.py's formulas for the default config (dim 128, G 8, C 128, L 8, Ce 64,
+// Expected values: the design's parameter formulas (estimate.py) for the default config (dim 128, G 8, C 128, L 8, Ce 64,
 // Cctx 64, sr 8, 3 BABs; conv3d + BN = a*b*k^3 + 2b; fatt(cv) = 128*64 + 128 + 64*cv + cv):
 //   LCV = corr_stem c3(8,8) 1744 + fatt(8) 8840 + hourglass 418192 + classifier 8*27 216     = 428992 (0.43 M)
 //   GCV = patch embed 49520 + L*C 1024 + latent xattn 99584 + 3 * (disparity attn 99584 + LSA 222912

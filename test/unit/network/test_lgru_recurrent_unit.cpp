@@ -94,7 +94,7 @@ int64_t parameter_count(const torch::nn::Module& module) {
 }
 
 TEST(LgruRecurrentUnit, ParameterCountMatchesEstimate) {
-  // estimate.py params_non_vit()["LGRU"] for the default sizes:
+  // The design's parameter formula for the LGRU (estimate.py, params_non_vit()["LGRU"]) at the default sizes:
   // query encoder 14592 + cross-attention 37504 + motion encoder 238015 + 3 SGRUs 3934464
   // + context_zqr 1328256 + CAM/SAM 2146 + head incl. mask conv 334369 + upsampler 62665 = 5952011.
   EXPECT_EQ(parameter_count(*LocalGlobalRecurrentUnit(ModelConfig{})), 5952011);

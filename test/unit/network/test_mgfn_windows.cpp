@@ -1,4 +1,4 @@
-// Window split/merge of the MGFN (architecture.md 2.2, 2.4) against the spec's window counts and an exact
+// Window split/merge of the MGFN (architecture.md 2.2, 2.4) against the design's window counts and an exact
 // round trip: per-window token grids merged back must equal the token grid of the whole image.
 #include <gtest/gtest.h>
 #include <torch/torch.h>

@@ -14,6 +14,7 @@
 #include "mlg_stereo/training/trainable_parameters.hpp"
 #include "mlg_stereo/training/trainer.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
+#include "../test_support.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -103,8 +104,8 @@ TEST(Trainer, OverfitsOneGeneratedPair) {
 }
 
 TEST(Trainer, CheckpointResumeEqualsAnUninterruptedRun) {
-  const auto dir = fs::temp_directory_path() / ("mlg_trainer_resume_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const test::ScratchDir scratch;
+  const auto& dir = scratch.path();
   auto scene = small_scene();
   scene.height = 80;
   scene.width = 160;
@@ -138,12 +139,11 @@ TEST(Trainer, CheckpointResumeEqualsAnUninterruptedRun) {
   for (const auto& item : pa) {
     ASSERT_TRUE(torch::equal(item.value(), pc[item.key()])) << item.key();
   }
-  fs::remove_all(dir);
 }
 
 TEST(Trainer, CheckpointOfAnotherConfigurationIsRejected) {
-  const auto dir = fs::temp_directory_path() / ("mlg_trainer_other_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const test::ScratchDir scratch;
+  const auto& dir = scratch.path();
   auto source = std::make_shared<OnePair>(SceneGenerator(small_scene(), 5).sample(0));
   auto model = tiny(1);
   Trainer t(model, plain_options(2), source);
@@ -155,12 +155,11 @@ TEST(Trainer, CheckpointOfAnotherConfigurationIsRejected) {
   EXPECT_THROW(other.load_checkpoint(path), std::runtime_error);
   save_model((dir / "model.safetensors").string(), model);
   EXPECT_THROW(read_checkpoint_info((dir / "model.safetensors").string()), std::runtime_error);
-  fs::remove_all(dir);
 }
 
 TEST(Trainer, CheckpointWrittenBeforeAConfigFieldExistedResumes) {
-  const auto dir = fs::temp_directory_path() / ("mlg_trainer_old_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const test::ScratchDir scratch;
+  const auto& dir = scratch.path();
   auto source = std::make_shared<OnePair>(SceneGenerator(small_scene(), 5).sample(0));
   Trainer t(tiny(1), plain_options(2), source);
   const auto path = (dir / "ck.safetensors").string();
@@ -175,7 +174,6 @@ TEST(Trainer, CheckpointWrittenBeforeAConfigFieldExistedResumes) {
   save_safetensors(path, file.tensors, file.metadata);
   Trainer resumed(tiny(2), plain_options(2), source);
   EXPECT_NO_THROW(resumed.load_checkpoint(path));
-  fs::remove_all(dir);
 }
 
 TEST(Trainer, OptionsRoundTripThroughJsonAndRejectUnknownKeys) {

@@ -1,7 +1,7 @@
 // Builds real torch.save checkpoints with Debian's python3-torch, once per test run.
 #include <cstring>
 
-#include "weights_test_util.hpp"
+#include "checkpoint_builders.hpp"
 
 namespace mlg_stereo::test {
 namespace {

@@ -1,4 +1,4 @@
-// Helpers shared by the weight tests: temp files, crafted zip/pickle bytes, the Python-built checkpoints.
+// What the weight tests add to ../test_support.hpp: crafted zip and pickle bytes, the Python-built checkpoints.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -14,43 +14,9 @@
 
 #include <torch/torch.h>
 
+#include "../test_support.hpp"
+
 namespace mlg_stereo::test {
-
-inline std::string temp_path(const std::string& name) {
-  return testing::TempDir() + "mlg_weights_" + std::to_string(::getpid()) + "_" + name;
-}
-
-inline void write_file(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << path;
-}
-
-inline std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// The message of the std::exception that fn throws, or "" when it throws nothing.
-inline std::string error_of(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
-}
-
-// Expects fn to throw an error that starts with prefix and contains every fragment.
-inline void expect_error(const std::function<void()>& fn, const std::string& prefix,
-                         const std::vector<std::string>& fragments) {
-  const std::string msg = error_of(fn);
-  ASSERT_FALSE(msg.empty()) << "expected an exception";
-  EXPECT_EQ(msg.rfind(prefix, 0), 0u) << "message does not start with " << prefix << ": " << msg;
-  for (const auto& f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << "missing \"" << f << "\" in: " << msg;
-}
 
 inline std::string le_bytes(uint64_t v, int n) {
   std::string s;

@@ -1,5 +1,5 @@
 #include "mlg_stereo/weights/state_dict.hpp"
-#include "weights_test_util.hpp"
+#include "checkpoint_builders.hpp"
 
 namespace mlg_stereo {
 namespace {

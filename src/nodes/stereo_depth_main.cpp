@@ -8,7 +8,7 @@ int main(int argc, char** argv) {
   ros::init(argc, argv, "stereo_depth");
   ros::NodeHandle nh;
   ros::NodeHandle private_nh("~");
-  mlg_stereo::stereo_node::StereoDepthNode node(nh, private_nh, ros::this_node::getName());
+  mlg_stereo::ros1::StereoDepthNode node(nh, private_nh, ros::this_node::getName());
   if (!node.start()) return 1;
   ros::spin();
   return 0;

@@ -4,7 +4,7 @@
 #include "mlg_stereo/weights/pickle_reader.hpp"
 #include "mlg_stereo/weights/torch_checkpoint.hpp"
 #include "mlg_stereo/weights/zip_reader.hpp"
-#include "weights_test_util.hpp"
+#include "checkpoint_builders.hpp"
 
 namespace mlg_stereo {
 namespace {

@@ -1,9 +1,11 @@
-#include "mlg_stereo/network/attention_ops.hpp"
+#include "mlg_stereo/network/ops/attention_ops.hpp"
 
-#include "mlg_stereo/network/cpu_attention_kernel.hpp"
+#include "mlg_stereo/network/ops/cpu_attention_kernel.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <string>
 #include <vector>
 
 namespace mlg_stereo {
@@ -47,12 +49,28 @@ torch::Tensor attention_in_blocks(const torch::Tensor& q, const torch::Tensor& k
   return torch::cat(parts, -2);
 }
 
+// libtorch 2.x has a fused CPU attention of its own; MLG_STEREO_ATTENTION=kernels keeps ours there too, so
+// that the two can be timed against each other with `bench` (docs/performance.md has the figures).
+static bool our_cpu_kernels_first() {
+#if TORCH_VERSION_MAJOR >= 2
+  static const bool kernels = [] {
+    const char* choice = std::getenv("MLG_STEREO_ATTENTION");
+    return choice != nullptr && std::string(choice) == "kernels";
+  }();
+  return kernels;
+#else
+  return true;
+#endif
+}
+
 torch::Tensor scaled_dot_product(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
+  if (our_cpu_kernels_first()) {  // both check for float32 CPU inference on x86-64 themselves
+    if (fused_cpu_attention_applies(q, k, v)) return fused_cpu_attention(q, k, v);
+    if (single_query_cpu_attention_applies(q, k, v)) return single_query_cpu_attention(q, k, v);
+  }
 #if TORCH_VERSION_MAJOR >= 2
   return at::scaled_dot_product_attention(q, k, v);
 #else
-  if (fused_cpu_attention_applies(q, k, v)) return fused_cpu_attention(q, k, v);  // inference on x86-64
-  if (single_query_cpu_attention_applies(q, k, v)) return single_query_cpu_attention(q, k, v);  // inference
   if (q.size(-2) == 1 && k.size(-2) <= 64) return single_query_attention(q, k, v);
   return attention_in_blocks(q, k, v);
 #endif
@@ -79,15 +97,17 @@ torch::Tensor shared_query_attention_in_blocks(const torch::Tensor& q, const tor
 
 torch::Tensor shared_query_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                      int64_t heads) {
-#if TORCH_VERSION_MAJOR >= 2
-  return multi_head_attention(q.unsqueeze(0).expand({k.size(0), -1, -1}), k, v, heads);  // fused kernels
-#else
   const auto n = k.size(0), l = q.size(0), t = k.size(1);
-  auto qs = q.view({1, l, heads, -1}).expand({n, l, heads, q.size(1) / heads}).transpose(1, 2);  // N x h x L x d
-  auto ks = k.view({n, t, heads, -1}).transpose(1, 2), vs = v.view({n, t, heads, -1}).transpose(1, 2);
-  if (fused_cpu_attention_applies(qs, ks, vs)) {  // q is read once per item through its zero stride
-    return fused_cpu_attention(qs, ks, vs).transpose(1, 2).reshape({n, l, v.size(2)});
+  if (our_cpu_kernels_first()) {
+    auto qs = q.view({1, l, heads, -1}).expand({n, l, heads, q.size(1) / heads}).transpose(1, 2);  // N x h x L x d
+    auto ks = k.view({n, t, heads, -1}).transpose(1, 2), vs = v.view({n, t, heads, -1}).transpose(1, 2);
+    if (fused_cpu_attention_applies(qs, ks, vs)) {  // q is read once per item through its zero stride
+      return fused_cpu_attention(qs, ks, vs).transpose(1, 2).reshape({n, l, v.size(2)});
+    }
   }
+#if TORCH_VERSION_MAJOR >= 2
+  return multi_head_attention(q.unsqueeze(0).expand({n, -1, -1}), k, v, heads);  // libtorch's fused kernels
+#else
   return shared_query_attention_in_blocks(q, k, v, heads);
 #endif
 }

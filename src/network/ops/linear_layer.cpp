@@ -1,6 +1,6 @@
-#include "mlg_stereo/network/linear_layer.hpp"
+#include "mlg_stereo/network/ops/linear_layer.hpp"
 
-#include "mlg_stereo/network/cpu_features.hpp"
+#include "mlg_stereo/network/ops/cpu_features.hpp"
 
 #include <vector>
 

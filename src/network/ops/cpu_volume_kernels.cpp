@@ -1,10 +1,10 @@
-#include "mlg_stereo/network/cpu_volume_kernels.hpp"
+#include "mlg_stereo/network/ops/cpu_volume_kernels.hpp"
 
 #include <ATen/Parallel.h>
 
 #include <algorithm>
 
-#include "mlg_stereo/network/cpu_features.hpp"
+#include "mlg_stereo/network/ops/cpu_features.hpp"
 
 #if MLG_AVX2_KERNELS
 #include <immintrin.h>

@@ -1,7 +1,7 @@
 #include "mlg_stereo/weights/dinov2_import.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
 #include "mlg_stereo/weights/torch_checkpoint.hpp"
-#include "weights_test_util.hpp"
+#include "checkpoint_builders.hpp"
 
 namespace mlg_stereo {
 namespace {

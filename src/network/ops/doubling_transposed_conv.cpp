@@ -1,4 +1,4 @@
-#include "mlg_stereo/network/doubling_transposed_conv.hpp"
+#include "mlg_stereo/network/ops/doubling_transposed_conv.hpp"
 
 #include <variant>
 #include <vector>

@@ -2,7 +2,7 @@
 #include <limits>
 
 #include "mlg_stereo/common/json.hpp"
-#include "weights_test_util.hpp"
+#include "checkpoint_builders.hpp"
 
 namespace mlg_stereo {
 namespace {

@@ -19,7 +19,7 @@
 #include "mlg_stereo/io/ply.hpp"
 #include "mlg_stereo/ros/message_conversion.hpp"
 
-namespace ms = mlg_stereo::stereo_node;
+namespace ms = mlg_stereo::ros1;
 
 namespace {
 
@@ -65,7 +65,7 @@ class Snapshot {
     mlg_stereo::write_pfm(out("depth.pfm"), depth);
     const std::size_t n_points = mlg_stereo::write_ply(out("cloud.ply"), points, bgr);
     const auto n_depth = static_cast<std::size_t>(cv::countNonZero(depth == depth));  // NaN != NaN
-    const double median = mlg_stereo::robust_max(depth, 0.5);                          // the finite values' median
+    const double median = mlg_stereo::finite_quantile(depth, 0.5);
     ROS_INFO("depth_snapshot: frame %u.%09u (%ux%u, frame '%s') stored in %s: disparity.pfm, disparity_color.png, "
              "depth.pfm, cloud.ply (%zu points); valid depth %.1f %%, median depth %.3f m",
              depth_msg.header.stamp.sec, depth_msg.header.stamp.nsec, depth_msg.width, depth_msg.height,

@@ -1,10 +1,11 @@
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <random>
 
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
-#include "weights_test_util.hpp"
+#include "checkpoint_builders.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -119,11 +120,11 @@ TEST(Safetensors, InvalidJsonThrows) {
 
 TEST(Safetensors, NonObjectHeaderThrows) {
   const std::string path = crafted("array.safetensors", "[1, 2]", "");
-  expect_error([&] { load_safetensors(path); }, path, {"must be a JSON object", "array"});
+  expect_error([&] { load_safetensors(path); }, path, {"must start with '{'"});
 }
 
 TEST(Safetensors, DeeplyNestedHeaderThrows) {
-  const std::string path = crafted("deep.safetensors", std::string(100000, '['), "");
+  const std::string path = crafted("deep.safetensors", "{\"a\": " + std::string(100000, '['), "");
   expect_error([&] { load_safetensors(path); }, path, {"nesting deeper"});
 }
 
@@ -156,6 +157,45 @@ TEST(Safetensors, OverlappingOffsetsThrow) {
                                        "b": {"dtype": "F32", "shape": [2], "data_offsets": [4, 12]}})",
                                    std::string(12, 'x'));
   expect_error([&] { load_safetensors(path); }, path, {"\"a\"", "\"b\"", "overlap"});
+}
+
+TEST(Safetensors, GapBetweenTensorsThrows) {
+  const std::string path = crafted("gap.safetensors",
+                                   R"({"a": {"dtype": "U8", "shape": [2], "data_offsets": [0, 2]},
+                                       "b": {"dtype": "U8", "shape": [2], "data_offsets": [3, 5]}})",
+                                   std::string(5, 'x'));
+  expect_error([&] { load_safetensors(path); }, path, {"1 bytes before tensor \"b\"", "contiguous"});
+}
+
+TEST(Safetensors, DataBeforeTheFirstTensorThrows) {
+  const std::string path = crafted("lead.safetensors",
+                                   R"({"a": {"dtype": "U8", "shape": [2], "data_offsets": [2, 4]}})",
+                                   std::string(4, 'x'));
+  expect_error([&] { load_safetensors(path); }, path, {"2 bytes before tensor \"a\""});
+}
+
+TEST(Safetensors, TrailingBytesThrow) {
+  const std::string path = crafted("trailing.safetensors",
+                                   R"({"a": {"dtype": "U8", "shape": [2], "data_offsets": [0, 2]}})",
+                                   std::string(3, 'x'));
+  expect_error([&] { load_safetensors(path); }, path, {"1 trailing bytes"});
+}
+
+TEST(Safetensors, HeaderNotStartingWithBraceThrows) {
+  // The reference reader requires '{' first; padding spaces may only follow the JSON.
+  const std::string path = crafted("lead_space.safetensors", R"( {})", "");
+  expect_error([&] { load_safetensors(path); }, path, {"must start with '{'"});
+  EXPECT_NO_THROW(load_safetensors(crafted("trail_space.safetensors", "{}   ", "")));
+}
+
+TEST(Safetensors, SaveReplacesTheFileAndLeavesNoPartial) {
+  const std::string path = temp_path("replace.safetensors");
+  save_safetensors(path, {{"w", torch::ones({3})}});
+  save_safetensors(path, {{"w", torch::zeros({5})}});
+  EXPECT_EQ(load_safetensors(path).tensors.at("w").numel(), 5);
+  EXPECT_FALSE(std::ifstream(path + ".partial").good());
+  expect_error([&] { save_safetensors("/nonexistent_folder/x.safetensors", {{"w", torch::ones({1})}}); },
+               "/nonexistent_folder/x.safetensors", {"cannot open", "No such file"});
 }
 
 TEST(Safetensors, SizeNotMatchingShapeThrows) {

@@ -1,4 +1,4 @@
-#include "mlg_stereo/network/cpu_attention_kernel.hpp"
+#include "mlg_stereo/network/ops/cpu_attention_kernel.hpp"
 
 #include <ATen/Parallel.h>
 
@@ -7,7 +7,7 @@
 #include <limits>
 #include <vector>
 
-#include "mlg_stereo/network/cpu_features.hpp"
+#include "mlg_stereo/network/ops/cpu_features.hpp"
 
 #if MLG_AVX2_KERNELS
 #include <immintrin.h>

@@ -1,4 +1,4 @@
-#include "mlg_stereo/network/cpu_features.hpp"
+#include "mlg_stereo/network/ops/cpu_features.hpp"
 
 namespace mlg_stereo {
 

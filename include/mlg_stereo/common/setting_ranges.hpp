@@ -1,0 +1,17 @@
+// The ranges of the per-frame settings, one definition for the command line, the node and the network.
+// cfg/StereoDepth.cfg repeats them for dynamic_reconfigure (a .cfg cannot include C++); the ROS unit test
+// `FrameSettings.CfgRangesAreTheCoreRanges` compares the generated config with these constants.
+#pragma once
+
+namespace mlg_stereo::ranges {
+
+constexpr int kMinIterations = 1, kMaxIterations = 64;
+// Search range in input-image pixels (node max_disparity, infer/eval --max-disp).
+constexpr int kMinDisparityRange = 16, kMaxDisparityRange = 3072;
+constexpr double kMinScale = 0.1, kMaxScale = 1.0;  // explicit matching scale; 0 means automatic
+constexpr double kMaxMinDepth = 1e4, kMinMaxDepth = 0.01, kMaxMaxDepth = 1e4;  // metres
+constexpr int kMaxPointCloudDecimation = 16;
+constexpr double kMaxPointsRate = 100.0;   // Hz
+constexpr double kMaxLatencyMs = 60000.0;
+
+}  // namespace mlg_stereo::ranges

@@ -1,0 +1,99 @@
+#!/usr/bin/env bash
+# Builds and tests the whole package on a fresh Debian release inside a root made with debootstrap from the
+# Debian archive: trixie (Debian 13: libtorch 2.6, OpenCV 4.10, roscpp 1.17) from a Debian 12 machine, or a
+# bare bookworm (Debian 12) to check that the README's commands work on a machine that has nothing yet.
+# The root is cached between runs; the checkout (tracked and untracked files, no build folders) is copied in
+# and ../shared, when present, is mounted read-only beside it so the data tests run too. Inside, it runs
+# exactly the README's test command (scripts/run_tests.sh: install, build, every test).
+#
+# usage: bash scripts/check_debian.sh [--release trixie|bookworm] [--root DIR] [--mirror URL] [--libtorch-only] [--fresh]
+#   --release NAME   Debian release (default trixie)
+#   --root DIR       where the root lives (default ~/.cache/mlg_stereo/<release>-root)
+#   --libtorch-only  build and test only the libtorch-only configuration (network, trainer, bench)
+#   --fresh          remove the cached root first
+# Needs root or sudo (debootstrap, chroot, mounts). Prints the run time of each phase.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+RELEASE=trixie
+ROOT=""
+MIRROR="http://deb.debian.org/debian"
+MODE=full
+FRESH=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --release) RELEASE="$2"; shift 2 ;;
+    --root) ROOT="$2"; shift 2 ;;
+    --mirror) MIRROR="$2"; shift 2 ;;
+    --libtorch-only) MODE=libtorch; shift ;;
+    --fresh) FRESH=1; shift ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+    *) echo "check_debian.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+case "$RELEASE" in
+  trixie|bookworm) ;;
+  *) echo "check_debian.sh: --release '$RELEASE': expected trixie or bookworm" >&2; exit 2 ;;
+esac
+[ -n "$ROOT" ] || ROOT="${HOME}/.cache/mlg_stereo/${RELEASE}-root"
+
+phase_start=$(date +%s)
+run_start=$phase_start
+phase() {
+  local now; now=$(date +%s)
+  echo "== $1 (previous phase $((now - phase_start)) s)"
+  phase_start=$now
+}
+
+if [ "$FRESH" = 1 ]; then $SUDO rm -rf "$ROOT"; fi
+if [ ! -f "$ROOT/.mlg_root_ready" ]; then
+  phase "debootstrap $RELEASE into $ROOT"
+  command -v debootstrap >/dev/null || { $SUDO apt-get update -qq && $SUDO apt-get install -y -qq debootstrap >/dev/null; }
+  $SUDO mkdir -p "$ROOT"
+  $SUDO debootstrap --variant=minbase "$RELEASE" "$ROOT" "$MIRROR" >/dev/null
+  echo "deb $MIRROR $RELEASE main" | $SUDO tee "$ROOT/etc/apt/sources.list" >/dev/null
+  $SUDO touch "$ROOT/.mlg_root_ready"
+fi
+
+mounts=()
+cleanup() {
+  for ((i = ${#mounts[@]} - 1; i >= 0; i--)); do $SUDO umount -l "${mounts[$i]}" 2>/dev/null || true; done
+}
+trap cleanup EXIT
+bind() {  # bind SOURCE TARGET [ro]
+  $SUDO mkdir -p "$2"
+  $SUDO mount --bind "$1" "$2"
+  mounts+=("$2")
+  if [ "${3:-}" = ro ]; then $SUDO mount -o remount,bind,ro "$2"; fi
+}
+bind /proc "$ROOT/proc"
+bind /sys "$ROOT/sys"
+bind /dev "$ROOT/dev"
+bind /dev/pts "$ROOT/dev/pts"
+$SUDO cp /etc/resolv.conf "$ROOT/etc/resolv.conf"
+
+phase "copy the checkout"
+SRC="$ROOT/work/mlg_stereo"
+$SUDO rm -rf "$SRC"
+$SUDO mkdir -p "$SRC"
+git ls-files -z --cached --others --exclude-standard | $SUDO tar -c --null -T - -f - | $SUDO tar -x -C "$SRC" -f -
+if [ -d ../shared ]; then bind "$(cd ../shared && pwd)" "$ROOT/work/shared" ro; fi
+
+in_root() { $SUDO chroot "$ROOT" /usr/bin/env -i HOME=/root PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 \
+  MLG_SKIP_LIBTORCH_ONLY="${MLG_SKIP_LIBTORCH_ONLY:-0}" bash -c "$1"; }
+
+in_root 'cat /etc/debian_version'
+if [ "$MODE" = libtorch ]; then
+  phase "install libtorch-only dependencies"
+  in_root 'export DEBIAN_FRONTEND=noninteractive; apt-get update -qq && apt-get install -y -qq --no-install-recommends \
+    build-essential cmake libtorch-dev libopenblas0-pthread libgtest-dev libgmock-dev >/dev/null'
+  phase "build and test the libtorch-only configuration"
+  in_root 'cd /work/mlg_stereo && cmake -S . -B build_libtorch_only -DMLG_STEREO_WITH_ROS=OFF \
+    -DCMAKE_DISABLE_FIND_PACKAGE_OpenCV=TRUE >/dev/null && cmake --build build_libtorch_only -j"$(nproc)" && \
+    cd build_libtorch_only && ctest --output-on-failure'
+else
+  phase "install, build and run every test (scripts/run_tests.sh)"
+  in_root 'cd /work/mlg_stereo && bash scripts/run_tests.sh'
+fi
+in_root 'dpkg-query -W -f="\${Package} \${Version}\n" libtorch-dev libopencv-dev libroscpp-dev catkin 2>/dev/null || true'
+phase "done: $RELEASE build and tests passed in $(( $(date +%s) - run_start )) s"

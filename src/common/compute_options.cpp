@@ -1,0 +1,40 @@
+#include "mlg_stereo/common/compute_options.hpp"
+
+#include <stdexcept>
+
+namespace mlg_stereo {
+
+const std::vector<std::string>& precision_names() {
+  static const std::vector<std::string> names{"fp32", "fp16", "bf16"};
+  return names;
+}
+
+bool is_device_name(const std::string& name) {
+  return name == "cpu" || name == "cuda" ||
+         (name.rfind("cuda:", 0) == 0 && name.size() > 5 && name.find_first_not_of("0123456789", 5) == std::string::npos);
+}
+
+torch::Device parse_device(const std::string& name) {
+  if (!is_device_name(name)) throw std::invalid_argument("device '" + name + "': expected cpu, cuda or cuda:N");
+  if (name == "cpu") return torch::kCPU;
+  if (!torch::cuda::is_available()) {
+    throw std::runtime_error("device '" + name + "': this libtorch has no CUDA support or no GPU is visible");
+  }
+  const torch::Device device(name);
+  if (device.has_index() && device.index() >= static_cast<int>(torch::cuda::device_count())) {
+    throw std::runtime_error("device '" + name + "': only " + std::to_string(torch::cuda::device_count()) +
+                             " CUDA device(s) visible");
+  }
+  return device;
+}
+
+torch::ScalarType parse_precision(const std::string& name, const torch::Device& device) {
+  if (name == "fp32") return torch::kFloat32;
+  if (name != "fp16" && name != "bf16") {
+    throw std::invalid_argument("precision '" + name + "': expected fp32, fp16 or bf16");
+  }
+  if (!device.is_cuda()) throw std::invalid_argument("precision '" + name + "' needs a CUDA device; use fp32 on the CPU");
+  return name == "fp16" ? torch::kFloat16 : torch::kBFloat16;
+}
+
+}  // namespace mlg_stereo

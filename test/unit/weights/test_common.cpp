@@ -1,0 +1,45 @@
+// The small rules every tool shares (common/): list splitting, device and precision names.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "../test_support.hpp"
+#include "mlg_stereo/common/compute_options.hpp"
+#include "mlg_stereo/common/split_list.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+using Strings = std::vector<std::string>;
+
+TEST(SplitList, DropsEmptyItems) {
+  EXPECT_EQ(split_list("a,b", ','), (Strings{"a", "b"}));
+  EXPECT_EQ(split_list(",a,,b,", ','), (Strings{"a", "b"}));
+  EXPECT_EQ(split_list("", ','), Strings{});
+  EXPECT_EQ(split_list("/x/models:/y", ':'), (Strings{"/x/models", "/y"}));
+  EXPECT_EQ(split_list("one", ':'), Strings{"one"});
+}
+
+TEST(ComputeOptions, DeviceNames) {
+  for (const char* ok : {"cpu", "cuda", "cuda:0", "cuda:12"}) EXPECT_TRUE(is_device_name(ok)) << ok;
+  for (const char* bad : {"", "CPU", "gpu", "cuda:", "cuda:x", "cuda:1x", "cpu:0"}) EXPECT_FALSE(is_device_name(bad)) << bad;
+  EXPECT_EQ(parse_device("cpu"), torch::Device(torch::kCPU));
+  EXPECT_NE(test::error_of([] { parse_device("gpu"); }).find("'gpu'"), std::string::npos);
+  EXPECT_THROW(parse_device("gpu"), std::invalid_argument);
+  if (!torch::cuda::is_available()) {
+    EXPECT_NE(test::error_of([] { parse_device("cuda:0"); }).find("no CUDA"), std::string::npos);
+  }
+}
+
+TEST(ComputeOptions, Precisions) {
+  EXPECT_EQ(precision_names(), (Strings{"fp32", "fp16", "bf16"}));
+  EXPECT_EQ(parse_precision("fp32", torch::kCPU), torch::kFloat32);
+  EXPECT_THROW(parse_precision("fp16", torch::kCPU), std::invalid_argument);  // the CPU kernels run fp32
+  EXPECT_NE(test::error_of([] { parse_precision("half", torch::kCPU); }).find("'half'"), std::string::npos);
+  if (torch::cuda::is_available()) {
+    EXPECT_EQ(parse_precision("bf16", torch::Device("cuda")), torch::kBFloat16);
+    EXPECT_EQ(parse_precision("fp16", torch::Device("cuda")), torch::kFloat16);
+  }
+}
+
+}  // namespace
+}  // namespace mlg_stereo
