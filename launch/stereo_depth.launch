@@ -28,10 +28,16 @@
   <arg name="manager" default="stereo_depth_manager"/> <!-- an existing manager when start_manager is false -->
   <arg name="start_manager" default="true"/>
   <arg name="respawn" default="false"/>
+  <!-- libgomp's threads spin at every barrier by default; beside another busy process that turns a frame of
+       1 s into 17 s (docs/performance.md). PASSIVE costs about 6 % on an idle machine. Read when the manager
+       starts: a manager of your own needs the same environment variable. -->
+  <arg name="omp_wait_policy" default="PASSIVE"/>
 
   <group ns="$(arg camera)">
     <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
-          output="screen" respawn="$(arg respawn)"/>
+          output="screen" respawn="$(arg respawn)">
+      <env name="OMP_WAIT_POLICY" value="$(arg omp_wait_policy)"/>
+    </node>
     <node pkg="nodelet" type="nodelet" name="stereo_depth" output="screen" respawn="$(arg respawn)"
           args="load mlg_stereo/stereo_depth $(arg manager)">
       <remap from="left/image_rect" to="$(arg left)/image_rect"/>
