@@ -71,6 +71,8 @@ bind /sys "$ROOT/sys"
 bind /dev "$ROOT/dev"
 bind /dev/pts "$ROOT/dev/pts"
 $SUDO cp /etc/resolv.conf "$ROOT/etc/resolv.conf"
+# roslaunch contacts its own server by this machine's host name: the root must resolve it as the host does.
+$SUDO cp /etc/hosts "$ROOT/etc/hosts"
 
 phase "copy the checkout"
 SRC="$ROOT/work/mlg_stereo"

@@ -17,6 +17,7 @@ torch::Tensor unfused_attention(const torch::Tensor& q, const torch::Tensor& k, 
   return torch::matmul(torch::softmax(logits, -1), v);
 }
 
+#if TORCH_VERSION_MAJOR < 2
 // One query per item (the LGRU's guidance: a query per pixel against a few GCV tokens): the logits and the
 // weighted sum as reductions, instead of 1.13's one tiny matrix product per item and head.
 torch::Tensor single_query_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
@@ -24,6 +25,7 @@ torch::Tensor single_query_attention(const torch::Tensor& q, const torch::Tensor
   auto weights = torch::softmax((q * k).sum(-1, true) * scale, -2);  // ... x Lk x 1
   return (weights * v).sum(-2, true);                                // ... x 1 x dv
 }
+#endif
 
 }  // namespace
 
@@ -49,13 +51,14 @@ torch::Tensor attention_in_blocks(const torch::Tensor& q, const torch::Tensor& k
   return torch::cat(parts, -2);
 }
 
-// libtorch 2.x has a fused CPU attention of its own; MLG_STEREO_ATTENTION=kernels keeps ours there too, so
-// that the two can be timed against each other with `bench` (docs/performance.md has the figures).
+// libtorch 2.x has a fused CPU attention of its own, but ours measured faster there too (libtorch 2.6,
+// 640x480, 8 iterations: tiny_fast 2.60-2.90 s against 2.97-3.49 s, tiny 4.13-4.37 s against 5.53-5.89 s;
+// docs/performance.md). MLG_STEREO_ATTENTION=libtorch selects libtorch's, to time the two again.
 static bool our_cpu_kernels_first() {
 #if TORCH_VERSION_MAJOR >= 2
   static const bool kernels = [] {
     const char* choice = std::getenv("MLG_STEREO_ATTENTION");
-    return choice != nullptr && std::string(choice) == "kernels";
+    return !(choice != nullptr && std::string(choice) == "libtorch");
   }();
   return kernels;
 #else
