@@ -52,7 +52,12 @@ std::pair<StereoDatasetKind, std::string> split_spec(const std::string& spec, co
 
 }  // namespace
 
-DatasetSamples::DatasetSamples(StereoDatasetKind kind, const std::string& root, uint64_t seed) : seed_(seed) {
+const StereoDatasetEntry& ShuffledPairs::entry(uint64_t index) const {
+  return entries_[shuffled(entries_.size(), index, seed_)];
+}
+
+DatasetSamples::DatasetSamples(StereoDatasetKind kind, const std::string& root, uint64_t seed)
+    : ShuffledPairs(seed) {
   for (auto& e : list_stereo_dataset(kind, root)) {
     if (!e.disparity.empty()) entries_.push_back(std::move(e));
   }
@@ -66,12 +71,10 @@ DatasetSamples DatasetSamples::from_spec(const std::string& spec, uint64_t seed)
 }
 
 StereoSample DatasetSamples::sample(uint64_t index) const {
-  return to_stereo_sample(read_stereo_sample(entries_[shuffled(entries_.size(), index, seed_)]));
+  return to_stereo_sample(read_stereo_sample(entry(index)));
 }
 
-std::string DatasetSamples::describe() const { return description_; }
-
-UnlabelledSamples::UnlabelledSamples(const std::vector<std::string>& specs, uint64_t seed) : seed_(seed) {
+UnlabelledSamples::UnlabelledSamples(const std::vector<std::string>& specs, uint64_t seed) : ShuffledPairs(seed) {
   for (const auto& spec : specs) {
     const auto at = spec.rfind('@');
     const auto [kind, root] = split_spec(spec.substr(0, at), "sequence:/data/karlsruhe_0023@000000..000029");
@@ -99,7 +102,7 @@ UnlabelledSamples::UnlabelledSamples(const std::vector<std::string>& specs, uint
 }
 
 StereoSample UnlabelledSamples::sample(uint64_t index) const {
-  const auto& e = entries_[shuffled(entries_.size(), index, seed_)];
+  const auto& e = entry(index);
   const auto pair = read_stereo_sample(e);
   StereoSample out;
   out.left = rgb_tensor(pair.left, e.left);
@@ -112,8 +115,6 @@ StereoSample UnlabelledSamples::sample(uint64_t index) const {
   out.labelled = false;
   return out;
 }
-
-std::string UnlabelledSamples::describe() const { return description_; }
 
 StereoSample to_stereo_sample(const StereoDatasetSample& s) {
   if (s.disparity.empty()) throw std::runtime_error(s.name + ": no ground-truth disparity");

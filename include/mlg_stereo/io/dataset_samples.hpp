@@ -11,7 +11,25 @@
 
 namespace mlg_stereo {
 
-class DatasetSamples : public SampleSource {
+// What both sources below share: a list of pairs on disk, visited in a seeded random order that reshuffles
+// every pass.
+class ShuffledPairs : public SampleSource {
+ public:
+  std::string describe() const override { return description_; }
+  size_t size() const { return entries_.size(); }
+
+ protected:
+  explicit ShuffledPairs(uint64_t seed) : seed_(seed) {}
+  const StereoDatasetEntry& entry(uint64_t index) const;  // the pair at `index` of the shuffled passes
+
+  std::vector<StereoDatasetEntry> entries_;
+  std::string description_;
+
+ private:
+  uint64_t seed_;
+};
+
+class DatasetSamples : public ShuffledPairs {
  public:
   // Entries without ground truth are dropped; throws std::runtime_error naming root when none is left.
   DatasetSamples(StereoDatasetKind kind, const std::string& root, uint64_t seed);
@@ -19,32 +37,18 @@ class DatasetSamples : public SampleSource {
   static DatasetSamples from_spec(const std::string& spec, uint64_t seed);
 
   StereoSample sample(uint64_t index) const override;
-  std::string describe() const override;
-  size_t size() const { return entries_.size(); }
-
- private:
-  std::vector<StereoDatasetEntry> entries_;
-  std::string description_;
-  uint64_t seed_;
 };
 
 // Real pairs without ground truth, for the self-supervised loss: specs "KIND:ROOT" or "KIND:ROOT@FIRST..LAST"
 // (pair names compared as strings, both ends included; any dataset kind, its ground truth unused), pooled
 // and visited in a seeded random order that reshuffles every pass. Samples have labelled = false.
-class UnlabelledSamples : public SampleSource {
+class UnlabelledSamples : public ShuffledPairs {
  public:
   // Throws std::invalid_argument on a malformed spec, std::runtime_error naming the root when it has no pair
   // in the range.
   UnlabelledSamples(const std::vector<std::string>& specs, uint64_t seed);
 
   StereoSample sample(uint64_t index) const override;
-  std::string describe() const override;
-  size_t size() const { return entries_.size(); }
-
- private:
-  std::vector<StereoDatasetEntry> entries_;
-  std::string description_;
-  uint64_t seed_;
 };
 
 // A dataset sample as tensors: RGB 3 x H x W in [0, 255] (grey replicated, 16-bit scaled down), disparity
