@@ -72,18 +72,29 @@ else()
 endif()
 
 file(GLOB_RECURSE CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-if(NOT OpenCV_FOUND)
-  list(FILTER CLI_SOURCES EXCLUDE REGEX ".*/(infer|eval|scenes)_command\\.cpp$")
+# What a libtorch-only build (a GPU machine without OpenCV) compiles of it: no infer, eval, scenes.
+set(CLI_LIBTORCH_ONLY_SOURCES ${CLI_SOURCES})
+list(FILTER CLI_LIBTORCH_ONLY_SOURCES EXCLUDE REGEX ".*/(infer|eval|scenes)_command\\.cpp$")
+
+# The `mlg_stereo` command line from SOURCES on LIBS (tests.cmake also builds the libtorch-only variant).
+function(mlg_cli target)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${target} ${A_SOURCES})
+  target_compile_options(${target} PRIVATE ${MLG_WARNINGS})
+  target_link_libraries(${target} PRIVATE ${A_LIBS})
+  target_precompile_headers(${target} PRIVATE <torch/torch.h>)
+  # A CUDA build of libtorch: the benchmark reads the caching allocator's peak statistics.
+  if(TORCH_CUDA_LIBRARIES)
+    target_compile_definitions(${target} PRIVATE MLG_STEREO_HAVE_CUDA=1)
+  endif()
+endfunction()
+
+if(OpenCV_FOUND)
+  mlg_cli(mlg_stereo_cli SOURCES ${CLI_SOURCES} LIBS ${MLG_CLI_LIB})
+else()
+  mlg_cli(mlg_stereo_cli SOURCES ${CLI_LIBTORCH_ONLY_SOURCES} LIBS ${MLG_CLI_LIB})
 endif()
-add_executable(mlg_stereo_cli ${CLI_SOURCES})
 set_target_properties(mlg_stereo_cli PROPERTIES OUTPUT_NAME mlg_stereo)
-target_compile_options(mlg_stereo_cli PRIVATE ${MLG_WARNINGS})
-target_link_libraries(mlg_stereo_cli PRIVATE ${MLG_CLI_LIB})
-target_precompile_headers(mlg_stereo_cli PRIVATE <torch/torch.h>)
-# A CUDA build of libtorch: the benchmark reads the caching allocator's peak statistics.
-if(TORCH_CUDA_LIBRARIES)
-  target_compile_definitions(mlg_stereo_cli PRIVATE MLG_STEREO_HAVE_CUDA=1)
-endif()
 if(MLG_WITH_ROS)
   # rosrun finds executables in the package's libexec folder.
   set_target_properties(mlg_stereo_cli PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -47,6 +47,26 @@ if(CLI_TESTS)
   target_compile_definitions(test_cli PRIVATE MLG_CLI_PATH="$<TARGET_FILE:mlg_stereo_cli>")
 endif()
 
+# The command line and its tests as a libtorch-only machine builds them (no OpenCV, no ROS: the
+# `#ifndef MLG_STEREO_HAVE_OPENCV` branches), from this build's libtorch-only libraries, which compile the same
+# in both configurations: the test command checks that configuration without a second build tree
+# (scripts/run_tests.sh --libtorch-only-tree builds the real one, as scripts/gpu_check.sh does).
+if(OpenCV_FOUND AND CLI_TESTS)
+  mlg_cli(mlg_stereo_cli_libtorch_only SOURCES ${CLI_LIBTORCH_ONLY_SOURCES} LIBS mlg_stereo_training)
+  set_target_properties(mlg_stereo_cli_libtorch_only PROPERTIES OUTPUT_NAME mlg_stereo_libtorch_only
+    RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  set(LIBTORCH_ONLY_CLI_TESTS ${CLI_TESTS})
+  list(FILTER LIBTORCH_ONLY_CLI_TESTS EXCLUDE REGEX ".*/test_infer_cli\\.cpp$")
+  mlg_test(test_cli_libtorch_only SOURCES ${LIBTORCH_ONLY_CLI_TESTS} LIBS mlg_stereo_training)
+  add_dependencies(test_cli_libtorch_only mlg_stereo_cli_libtorch_only)
+  target_compile_definitions(test_cli_libtorch_only PRIVATE
+    MLG_CLI_PATH="$<TARGET_FILE:mlg_stereo_cli_libtorch_only>")
+  # It must not need OpenCV or ROS at run time either (a GPU machine has neither).
+  add_test(NAME libtorch_only_cli_links_torch_only
+    COMMAND bash -c "readelf -d \"$1\" | grep -q NEEDED && ! readelf -d \"$1\" | grep -E 'NEEDED.*(opencv|roscpp)'"
+            _ $<TARGET_FILE:mlg_stereo_cli_libtorch_only>)
+endif()
+
 # The GPU check script's CPU path (tiny configuration, small sizes, this build), so that it cannot rot
 # between the times a GPU machine runs it in full.
 add_test(NAME gpu_check_cpu

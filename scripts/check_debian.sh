@@ -82,7 +82,7 @@ git ls-files -z --cached --others --exclude-standard | $SUDO tar -c --null -T - 
 if [ -d ../shared ]; then bind "$(cd ../shared && pwd)" "$ROOT/work/shared" ro; fi
 
 in_root() { $SUDO chroot "$ROOT" /usr/bin/env -i HOME=/root PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 \
-  MLG_SKIP_LIBTORCH_ONLY="${MLG_SKIP_LIBTORCH_ONLY:-0}" bash -c "$1"; }
+  bash -c "$1"; }
 
 in_root 'cat /etc/debian_version'
 if [ "$MODE" = libtorch ]; then

@@ -4,6 +4,13 @@
 # roscore). Tests that need ../shared/data skip and say so when it is absent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+LIBTORCH_ONLY_TREE=0
+for arg in "$@"; do
+  case "$arg" in
+    --libtorch-only-tree) LIBTORCH_ONLY_TREE=1 ;;
+    *) echo "usage: bash scripts/run_tests.sh [--libtorch-only-tree]" >&2; exit 2 ;;
+  esac
+done
 bash scripts/install_deps.sh
 bash scripts/build.sh
 export PATH=/usr/bin:$PATH
@@ -22,10 +29,11 @@ if command -v catkin_test_results >/dev/null && [ -d test_results ]; then
   catkin_test_results test_results
 fi
 cd ..
-# The network, trainer, benchmark and their tests must also build where only libtorch exists (a GPU machine
-# without ROS or OpenCV development files): build that configuration too and run its tests.
-# MLG_SKIP_LIBTORCH_ONLY=1 leaves it out (about 10 minutes on 2 cores).
-if [ "${MLG_SKIP_LIBTORCH_ONLY:-0}" != 1 ]; then
+# The libtorch-only command line and its tests (what a GPU machine without ROS or OpenCV builds) are part of
+# the build above (tests.cmake: test_cli_libtorch_only, libtorch_only_cli_links_torch_only). --libtorch-only-tree
+# also configures that machine's whole build tree without OpenCV and runs its tests (about 19 more minutes
+# on 2 cores).
+if [ "$LIBTORCH_ONLY_TREE" = 1 ]; then
   cmake -S . -B build_libtorch_only -DMLG_STEREO_WITH_ROS=OFF -DCMAKE_DISABLE_FIND_PACKAGE_OpenCV=TRUE \
     -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
   cmake --build build_libtorch_only -j"$(nproc)"

@@ -113,6 +113,9 @@ TrainerOptions options_from_args(const cli::ParsedArgs& a) {
   o.train_iterations = a.int_value("iters", 22, ranges::kMinIterations, ranges::kMaxIterations);
   o.max_disparity = a.int_value("max-disp", 192, 32, 768);
   if (o.max_disparity % 32 != 0) throw ValueError("--max-disp must be a multiple of 32, got " + a.value("max-disp"));
+  // As IGEV (max_disp 192 for both): ground truth beyond the network's range is left out of the loss, so a
+  // wider --max-disp also supervises the wider disparities it is meant for.
+  o.loss.max_disparity = static_cast<double>(o.max_disparity);
   o.learning_rate = a.double_value("lr", 2e-4);
   o.adamw.weight_decay = a.double_value("weight-decay", 1e-5);
   o.clip_norm = a.double_value("clip", 1.0);

@@ -10,6 +10,7 @@
 
 #include "cli_test_support.hpp"
 #include "mlg_stereo/common/json.hpp"
+#include "mlg_stereo/weights/safetensors.hpp"
 
 namespace {
 
@@ -60,9 +61,15 @@ TEST_F(ToolCli, TrainCheckpointsAndResumes) {
   EXPECT_EQ(summary.at("next_step").as_int(), 3);
   EXPECT_GT(summary.at("mean_loss_last_steps").as_number(), 0.0);
 
-  // The exported model is a runnable model file.
+  // The exported model is a runnable model file; it records the scenes' range as its trained range, and the
+  // loss supervises the network's whole range (--max-disp 64), not a fixed 192.
   r = run_cli("info --model " + run + "/model.safetensors");
   EXPECT_EQ(r.code, 0) << r.output;
+  const auto meta = mlg_stereo::load_safetensors(run + "/model.safetensors").metadata;
+  EXPECT_EQ(meta.at("trained_max_disparity"), "16");
+  const auto options = mlg_stereo::parse_json(meta.at("trainer_options"));
+  EXPECT_EQ(options.at("max_disparity").as_int(), 64);
+  EXPECT_DOUBLE_EQ(options.at("loss_max_disparity").as_number(), 64.0);
 }
 
 TEST_F(ToolCli, TrainErrorsNameTheProblem) {
