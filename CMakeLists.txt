@@ -1,5 +1,9 @@
 cmake_minimum_required(VERSION 3.16)
-project(mlg_stereo VERSION 0.1.0 LANGUAGES CXX)
+# The version is package.xml's (one place; the test version_matches_changelog compares CHANGELOG.md with it).
+include(cmake/package_version.cmake)
+mlg_package_version(${CMAKE_CURRENT_SOURCE_DIR}/package.xml MLG_PACKAGE_VERSION)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS package.xml)
+project(mlg_stereo VERSION ${MLG_PACKAGE_VERSION} LANGUAGES CXX)
 
 # The core (network, weights, training) needs libtorch only; image I/O, SGBM, geometry and the `infer`
 # command need OpenCV; the nodelet needs catkin. Each layer is built when its dependencies are found, so a

@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <package format="2">
   <name>mlg_stereo</name>
-  <version>0.6.0</version>
+  <version>0.9.0</version>
   <description>
     Learned stereo depth for ROS 1: the MLG-Stereo network (ViT-based iterative stereo matching) on libtorch,
     a ROS-free core library and command line, and a nodelet that publishes disparity, metric depth and

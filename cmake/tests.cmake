@@ -73,3 +73,15 @@ add_test(NAME gpu_check_cpu
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/gpu_check.sh --device cpu --quick --skip-build
           --build ${CMAKE_BINARY_DIR} --out ${CMAKE_BINARY_DIR}/gpu_check_cpu)
 set_tests_properties(gpu_check_cpu PROPERTIES PASS_REGULAR_EXPRESSION "wrote .*gpu_check.md")
+
+# One version: package.xml's (CMakeLists.txt reads it) equals CHANGELOG.md's newest heading and this build's.
+add_test(NAME version_matches_changelog
+  COMMAND ${CMAKE_COMMAND} -DPACKAGE_XML=${CMAKE_CURRENT_SOURCE_DIR}/package.xml
+          -DCHANGELOG=${CMAKE_CURRENT_SOURCE_DIR}/CHANGELOG.md -DPROJECT_VERSION=${PROJECT_VERSION}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_version.cmake)
+# ... and that check fails when they differ (a made-up CHANGELOG whose newest heading is another version).
+file(WRITE ${CMAKE_BINARY_DIR}/version_check/CHANGELOG.md "# Changelog\n\n## 0.0.1 (unreleased)\n\n## ${PROJECT_VERSION}\n")
+add_test(NAME version_check_detects_a_mismatch
+  COMMAND bash -c "out=$(\"$1\" -DPACKAGE_XML=\"$2\" -DCHANGELOG=\"$3\" -P \"$4\" 2>&1); rc=$?; echo \"$out\"; [ $rc -ne 0 ] && echo $out | grep -q 'newest heading of .* is .## 0.0.1'"
+          _ ${CMAKE_COMMAND} ${CMAKE_CURRENT_SOURCE_DIR}/package.xml ${CMAKE_BINARY_DIR}/version_check/CHANGELOG.md
+          ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_version.cmake)
