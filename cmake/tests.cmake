@@ -4,6 +4,17 @@ find_package(GTest REQUIRED)
 # Where tests find ../shared/data (absent on a fresh clone: tests that need it skip and say so).
 get_filename_component(MLG_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" ABSOLUTE)
 
+# gtest's main() plus a record of the skipped cases (test/unit/gtest_main.cpp), shared by every executable.
+add_library(mlg_gtest_main STATIC test/unit/gtest_main.cpp)
+target_link_libraries(mlg_gtest_main PUBLIC GTest::gtest)
+# Where each executable's skip report goes (one file per test, rewritten by every run).
+set(MLG_GTEST_SKIP_DIR ${CMAKE_BINARY_DIR}/gtest_skips)
+file(MAKE_DIRECTORY ${MLG_GTEST_SKIP_DIR})
+
+# Each executable gives two ctest entries: NAME runs every case and passes or fails on gtest's exit code alone
+# (a skipped case never turns a failure into a skip), and NAME_skips, run after it, lists the cases that
+# skipped and why, and is itself reported as skipped when there are any (ctest's summary then names it under
+# "did not run"); scripts/run_tests.sh ends with the same list.
 function(mlg_test name)
   cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${A_SOURCES})
@@ -11,11 +22,15 @@ function(mlg_test name)
   target_compile_definitions(${name} PRIVATE
     MLG_SHARED_DIR="${MLG_SHARED_DIR}" MLG_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     MLG_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  target_link_libraries(${name} PRIVATE ${A_LIBS} GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${A_LIBS} mlg_gtest_main)
   target_precompile_headers(${name} PRIVATE <torch/torch.h>)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  set(report ${MLG_GTEST_SKIP_DIR}/${name}.txt)
   add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
-  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2;MLG_GTEST_SKIP_REPORT=${report}")
+  add_test(NAME ${name}_skips COMMAND ${CMAKE_COMMAND} -DTEST=${name} -DREPORT=${report}
+           -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/report_gtest_skips.cmake)
+  set_tests_properties(${name}_skips PROPERTIES DEPENDS ${name} SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endfunction()
 
 file(GLOB WEIGHTS_TESTS CONFIGURE_DEPENDS test/unit/weights/*.cpp)
@@ -68,11 +83,11 @@ if(OpenCV_FOUND AND CLI_TESTS)
 endif()
 
 # The GPU check script's CPU path (tiny configuration, small sizes, this build), so that it cannot rot
-# between the times a GPU machine runs it in full.
+# between the times a GPU machine runs it in full. It passes on the script's exit status and a fresh table
+# (no PASS_REGULAR_EXPRESSION: with one, ctest ignores the exit status).
 add_test(NAME gpu_check_cpu
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/gpu_check.sh --device cpu --quick --skip-build
-          --build ${CMAKE_BINARY_DIR} --out ${CMAKE_BINARY_DIR}/gpu_check_cpu)
-set_tests_properties(gpu_check_cpu PROPERTIES PASS_REGULAR_EXPRESSION "wrote .*gpu_check.md")
+  COMMAND bash -c "rm -f \"$3/gpu_check.md\" && bash \"$1\" --device cpu --quick --skip-build --build \"$2\" --out \"$3\" && test -s \"$3/gpu_check.md\""
+          _ ${CMAKE_CURRENT_SOURCE_DIR}/scripts/gpu_check.sh ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/gpu_check_cpu)
 
 # One version: package.xml's (CMakeLists.txt reads it) equals CHANGELOG.md's newest heading and this build's.
 add_test(NAME version_matches_changelog

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs everything, builds, and runs every test with ctest: the unit tests (gtest) and, when ROS is
 # installed, the ROS tests (catkin registers its gtests and rostests with ctest; rostest starts its own
-# roscore). Tests that need ../shared/data skip and say so when it is absent.
+# roscore). Tests that need ../shared/data skip and say so when it is absent; the last lines list every
+# skipped gtest case and why (ctest shows them as the skipped entries <test>_skips, cmake/tests.cmake).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 LIBTORCH_ONLY_TREE=0
@@ -23,12 +24,40 @@ if [ -f build/devel/setup.bash ]; then
   source build/devel/setup.bash
   set -u
 fi
+# How many gtest cases skipped and why, from the reports their main() writes (test/unit/gtest_main.cpp):
+# printed last, after a failure too.
+skip_summary() {
+  local total=0 dir file line test lines=()
+  for dir in "$@"; do
+    for file in "$dir"/gtest_skips/*.txt; do
+      [ -f "$file" ] || continue
+      test=$(basename "$file" .txt)
+      while IFS= read -r line; do
+        [ -n "$line" ] || continue
+        lines+=("  $test: ${line%%$'\t'*}: ${line#*$'\t'}")
+        total=$((total + 1))
+      done <"$file"
+    done
+  done
+  if [ "$total" = 0 ]; then
+    echo "== skipped: no gtest case"
+  else
+    echo "== skipped: $total gtest case(s) (test: case: reason)"
+    printf '%s\n' "${lines[@]}"
+  fi
+}
+skip_dirs=(build)
+rm -f build/gtest_skips/*.txt
 cd build
-ctest --output-on-failure
+status=0
+ctest --output-on-failure || status=$?
 if command -v catkin_test_results >/dev/null && [ -d test_results ]; then
-  catkin_test_results test_results
+  results=0
+  catkin_test_results test_results || results=$?
+  [ "$status" != 0 ] || status=$results
 fi
 cd ..
+if [ "$status" != 0 ]; then skip_summary "${skip_dirs[@]}"; exit "$status"; fi
 # The libtorch-only command line and its tests (what a GPU machine without ROS or OpenCV builds) are part of
 # the build above (tests.cmake: test_cli_libtorch_only, libtorch_only_cli_links_torch_only). --libtorch-only-tree
 # also configures that machine's whole build tree without OpenCV and runs its tests (about 19 more minutes
@@ -41,5 +70,9 @@ if [ "$LIBTORCH_ONLY_TREE" = 1 ]; then
     echo "the libtorch-only mlg_stereo links OpenCV or ROS directly" >&2
     exit 1
   fi
-  (cd build_libtorch_only && ctest --output-on-failure)
+  skip_dirs+=(build_libtorch_only)
+  rm -f build_libtorch_only/gtest_skips/*.txt
+  (cd build_libtorch_only && ctest --output-on-failure) || status=$?
 fi
+skip_summary "${skip_dirs[@]}"
+exit "$status"
