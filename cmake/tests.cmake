@@ -100,3 +100,6 @@ add_test(NAME version_check_detects_a_mismatch
   COMMAND bash -c "out=$(\"$1\" -DPACKAGE_XML=\"$2\" -DCHANGELOG=\"$3\" -P \"$4\" 2>&1); rc=$?; echo \"$out\"; [ $rc -ne 0 ] && echo $out | grep -q 'newest heading of .* is .## 0.0.1'"
           _ ${CMAKE_COMMAND} ${CMAKE_CURRENT_SOURCE_DIR}/package.xml ${CMAKE_BINARY_DIR}/version_check/CHANGELOG.md
           ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_version.cmake)
+
+# scripts/check_debian.sh takes the Debian mirror from the host's apt sources (made-up ones here).
+add_test(NAME check_debian_mirror COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test/scripts/check_debian_mirror_test.sh)

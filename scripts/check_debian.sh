@@ -9,28 +9,91 @@
 # usage: bash scripts/check_debian.sh [--release trixie|bookworm] [--root DIR] [--mirror URL] [--libtorch-only] [--fresh]
 #   --release NAME   Debian release (default trixie)
 #   --root DIR       where the root lives (default ~/.cache/mlg_stereo/<release>-root)
+#   --mirror URL     Debian archive to bootstrap from (default: the host's, from its apt sources)
+#   --show-mirror    print the mirror that would be used and exit
 #   --libtorch-only  build and test only the libtorch-only configuration (network, trainer, bench)
 #   --fresh          remove the cached root first
 # Needs root or sudo (debootstrap, chroot, mounts). Prints the run time of each phase.
 set -euo pipefail
+
+# The Debian archive the host's apt uses: the first enabled `deb` source whose suites include a release name
+# itself (bookworm, trixie, stable, ...; not -security, -updates or a third-party suite), from deb822 files
+# (ETC/sources.list.d/*.sources: Types, URIs, Suites, Enabled) or one-line ones (ETC/sources.list,
+# ETC/sources.list.d/*.list). ETC defaults to /etc/apt. Prints the URI (without a trailing /); fails, saying
+# so, when there is none.
+host_debian_mirror() {
+  local etc=${1:-/etc/apt}
+  local releases=" buster bullseye bookworm trixie forky duke sid oldoldstable oldstable stable testing unstable "
+  local files=() f
+  [ -f "$etc/sources.list" ] && files+=("$etc/sources.list")
+  for f in "$etc"/sources.list.d/*.list "$etc"/sources.list.d/*.sources; do [ -f "$f" ] && files+=("$f"); done
+  local uri
+  uri=$(awk -v releases="$releases" '
+    function is_release(suites,   n, i, s) {
+      n = split(suites, s, /[ \t]+/)
+      for (i = 1; i <= n; i++) if (s[i] != "" && index(releases, " " s[i] " ")) return 1
+      return 0
+    }
+    function archive(u) { return u ~ /^(https?|ftp|file):/ }
+    function stanza_end() {
+      if (types ~ /(^|[ \t])deb([ \t]|$)/ && enabled !~ /^(no|false|0)$/ && is_release(suites)) {
+        n = split(uris, u, /[ \t]+/)
+        for (i = 1; i <= n; i++) if (archive(u[i])) { print u[i]; found = 1; exit }
+      }
+      types = uris = suites = enabled = ""
+    }
+    FNR == 1 { if (deb822) stanza_end(); deb822 = (FILENAME ~ /\.sources$/) }
+    deb822 {
+      if ($0 ~ /^[ \t]*$/) { stanza_end(); next }
+      if ($0 ~ /^#/) next
+      key = tolower($0); sub(/:.*/, "", key)
+      value = $0; sub(/^[^:]*:[ \t]*/, "", value); sub(/[ \t]+$/, "", value)
+      if (key == "types") types = value
+      else if (key == "uris") uris = value
+      else if (key == "suites") suites = value
+      else if (key == "enabled") enabled = tolower(value)
+      next
+    }
+    $1 == "deb" {
+      line = $0; sub(/#.*/, "", line); gsub(/\[[^]]*\]/, "", line)   # comments and [option=value ...]
+      n = split(line, w, /[ \t]+/)
+      j = 0; for (i = 1; i <= n; i++) if (w[i] != "") a[++j] = w[i]
+      if (j >= 3 && archive(a[2]) && is_release(a[3])) { print a[2]; found = 1; exit }
+    }
+    END { if (deb822 && !found) stanza_end() }   # exit runs END too
+  ' "${files[@]}" /dev/null)
+  if [ -z "$uri" ]; then
+    echo "check_debian.sh: no Debian archive among the apt sources in $etc; pass --mirror URL" >&2
+    return 1
+  fi
+  echo "${uri%/}"
+}
+
+# Sourced (for its functions, e.g. by the tests): stop here.
+if [ "${BASH_SOURCE[0]}" != "$0" ]; then return 0; fi
+
 cd "$(dirname "$0")/.."
 SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
 RELEASE=trixie
 ROOT=""
-MIRROR="http://deb.debian.org/debian"
+MIRROR=""
 MODE=full
 FRESH=0
+SHOW_MIRROR=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --release) RELEASE="$2"; shift 2 ;;
     --root) ROOT="$2"; shift 2 ;;
     --mirror) MIRROR="$2"; shift 2 ;;
+    --show-mirror) SHOW_MIRROR=1; shift ;;
     --libtorch-only) MODE=libtorch; shift ;;
     --fresh) FRESH=1; shift ;;
-    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "check_debian.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
+[ -n "$MIRROR" ] || MIRROR=$(host_debian_mirror /etc/apt)
+if [ "$SHOW_MIRROR" = 1 ]; then echo "$MIRROR"; exit 0; fi
 case "$RELEASE" in
   trixie|bookworm) ;;
   *) echo "check_debian.sh: --release '$RELEASE': expected trixie or bookworm" >&2; exit 2 ;;
@@ -47,7 +110,7 @@ phase() {
 
 if [ "$FRESH" = 1 ]; then $SUDO rm -rf "$ROOT"; fi
 if [ ! -f "$ROOT/.mlg_root_ready" ]; then
-  phase "debootstrap $RELEASE into $ROOT"
+  phase "debootstrap $RELEASE into $ROOT from $MIRROR"
   command -v debootstrap >/dev/null || { $SUDO apt-get update -qq && $SUDO apt-get install -y -qq debootstrap >/dev/null; }
   $SUDO mkdir -p "$ROOT"
   $SUDO debootstrap --variant=minbase "$RELEASE" "$ROOT" "$MIRROR" >/dev/null
