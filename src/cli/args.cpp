@@ -4,6 +4,8 @@
 #include <iostream>
 #include <sstream>
 
+#include "mlg_stereo/common/setting_ranges.hpp"
+
 namespace mlg_stereo {
 namespace cli {
 
@@ -107,6 +109,22 @@ std::string ArgParser::help() const {
     s << head << o.help << '\n';
   }
   return s.str();
+}
+
+std::string range_text(int lo, int hi) { return std::to_string(lo) + ".." + std::to_string(hi); }
+
+int network_disparity_value(const ParsedArgs& a, const std::string& option, int fallback) {
+  const int d = a.int_value(option, fallback, ranges::kMinNetworkDisparity, ranges::kMaxNetworkDisparity);
+  if (d % ranges::kNetworkDisparityStep != 0) {
+    throw ValueError("--" + option + " must be a multiple of " + std::to_string(ranges::kNetworkDisparityStep) +
+                     ", got " + a.value(option));
+  }
+  return d;
+}
+
+std::string network_disparity_help() {
+  return "multiple of " + std::to_string(ranges::kNetworkDisparityStep) + " in " +
+         range_text(ranges::kMinNetworkDisparity, ranges::kMaxNetworkDisparity);
 }
 
 std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::string& value, int64_t lo, int64_t hi) {

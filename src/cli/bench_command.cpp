@@ -43,8 +43,9 @@ const cli::ArgParser& parser() {
       {"config", "NAME", "configuration with random weights (default tiny)"},
       {"model", "FILE", "a model file instead"},
       {"size", "WxH", "input size (repeatable; default 640x480)", true},
-      {"iters", "N", "iteration count (repeatable; default 8)", true},
-      {"max-disp", "D", "disparity range, multiple of 32 (default 192)"},
+      {"iters", "N", "iteration count, " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
+                         " (repeatable; default 8)", true},
+      {"max-disp", "D", "network disparity range, " + cli::network_disparity_help() + " (default 192)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       {"precision", "P", "fp32 | fp16 | bf16 (repeatable; default fp32)", true},
       {"runs", "N", "timed runs per case, after one warm-up (default 3)"},
@@ -96,8 +97,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   s.left = a.value("left");
   s.right = a.value("right");
   s.json = a.value("json");
-  s.max_disparity = a.int_value("max-disp", 192, 32, 768);
-  if (s.max_disparity % 32 != 0) throw ValueError("--max-disp must be a multiple of 32, got " + a.value("max-disp"));
+  s.max_disparity = cli::network_disparity_value(a, "max-disp", 192);
   s.runs = a.int_value("runs", 3, 1, 1000);
   s.threads = a.int_value("threads", 0, 0, 1024);
   s.sgbm = !a.flag("no-sgbm");
@@ -110,7 +110,8 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
       if (n < ranges::kMinIterations || n > ranges::kMaxIterations) throw std::out_of_range(v);
       iters.push_back(n);
     } catch (const std::logic_error&) {
-      throw ValueError("--iters: expected 1..64, got '" + v + "'");
+      throw ValueError("--iters: expected " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
+                       ", got '" + v + "'");
     }
   }
   if (iters.empty()) iters = {8};

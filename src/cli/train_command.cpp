@@ -62,8 +62,10 @@ const cli::ArgParser& parser() {
                                           "smoothness, left-right), names A..B only (repeatable; needs OpenCV)", true},
       {"self-weight", "X", "weight of the self-supervised loss against the supervised one (default 40)"},
       {"jpeg", "P", "share of pairs given JPEG artefacts, quality 30-95 (default 0)"},
-      {"iters", "N", "refinement iterations while training (default 22)"},
-      {"max-disp", "D", "network disparity range while training, multiple of 32 (default 192)"},
+      {"iters", "N", "refinement iterations while training, " +
+                         cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) + " (default 22)"},
+      {"max-disp", "D", "network disparity range while training, " + cli::network_disparity_help() +
+                            " (default 192); the loss covers the same range"},
       {"lr", "X", "peak learning rate (default 2e-4)"},
       {"weight-decay", "X", "AdamW weight decay (default 1e-5)"},
       {"clip", "X", "gradient-norm clip (default 1.0)"},
@@ -111,11 +113,7 @@ TrainerOptions options_from_args(const cli::ParsedArgs& a) {
   o.scene_max_disparity = a.double_value("scene-max-disp", 64);
   if (!(o.scene_max_disparity > 1)) throw ValueError("--scene-max-disp must be > 1");
   o.train_iterations = a.int_value("iters", 22, ranges::kMinIterations, ranges::kMaxIterations);
-  o.max_disparity = a.int_value("max-disp", 192, 32, 768);
-  if (o.max_disparity % 32 != 0) throw ValueError("--max-disp must be a multiple of 32, got " + a.value("max-disp"));
-  // As IGEV (max_disp 192 for both): ground truth beyond the network's range is left out of the loss, so a
-  // wider --max-disp also supervises the wider disparities it is meant for.
-  o.loss.max_disparity = static_cast<double>(o.max_disparity);
+  o.max_disparity = cli::network_disparity_value(a, "max-disp", 192);  // the Trainer gives the loss this range
   o.learning_rate = a.double_value("lr", 2e-4);
   o.adamw.weight_decay = a.double_value("weight-decay", 1e-5);
   o.clip_norm = a.double_value("clip", 1.0);

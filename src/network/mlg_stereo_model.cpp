@@ -51,8 +51,11 @@ void validate_run_settings(const RunSettings& s) {
     throw std::invalid_argument("iterations must be in " + std::to_string(ranges::kMinIterations) + ".." +
                                 std::to_string(ranges::kMaxIterations) + ", got " + std::to_string(s.iterations));
   }
-  if (s.max_disparity < 32 || s.max_disparity > 768 || s.max_disparity % 32 != 0) {
-    throw std::invalid_argument("max_disparity must be a multiple of 32 in 32..768, got " +
+  if (s.max_disparity < ranges::kMinNetworkDisparity || s.max_disparity > ranges::kMaxNetworkDisparity ||
+      s.max_disparity % ranges::kNetworkDisparityStep != 0) {
+    throw std::invalid_argument("max_disparity must be a multiple of " + std::to_string(ranges::kNetworkDisparityStep) +
+                                " in " + std::to_string(ranges::kMinNetworkDisparity) + ".." +
+                                std::to_string(ranges::kMaxNetworkDisparity) + ", got " +
                                 std::to_string(s.max_disparity));
   }
 }

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "mlg_stereo/common/compute_options.hpp"
+#include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/network/model_config.hpp"
 #include "mlg_stereo/training/trainable_parameters.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
@@ -49,7 +50,9 @@ void validate(const TrainerOptions& o) {
   };
   require(o.total_steps >= 1, "total_steps must be >= 1");
   require(o.batch_size >= 1, "batch_size must be >= 1");
-  require(o.train_iterations >= 1 && o.train_iterations <= 64, "train_iterations must be in 1..64");
+  require(o.train_iterations >= ranges::kMinIterations && o.train_iterations <= ranges::kMaxIterations,
+          "train_iterations must be in " + std::to_string(ranges::kMinIterations) + ".." +
+              std::to_string(ranges::kMaxIterations));
   require(o.learning_rate > 0 && o.clip_norm > 0, "learning_rate and clip_norm must be > 0");
   require(o.precision == "fp32" || o.precision == "bf16", "precision must be fp32 or bf16, got " + o.precision);
   require(o.augmentation.crop_height >= 64 && o.augmentation.crop_width >= 64, "crop must be at least 64x64");
@@ -64,6 +67,9 @@ Trainer::Trainer(MlgStereo model, TrainerOptions options, std::shared_ptr<const 
     : model_(std::move(model)), options_(std::move(options)), data_(std::move(data)),
       device_(parse_device(options_.device)) {
   validate(options_);
+  // As IGEV (max_disp 192 for both): ground truth beyond the network's range is left out of the loss, so a
+  // wider network range also supervises the wider disparities it is meant for. Derived here, not set by callers.
+  options_.loss.max_disparity = static_cast<double>(options_.max_disparity);
   if (!data_) throw std::invalid_argument("Trainer: no sample source");
   if (options_.precision == "bf16" && !device_.is_cuda()) {
     throw std::invalid_argument("training options: bf16 autocast needs a CUDA device");

@@ -1,5 +1,6 @@
 // TrainerOptions <-> JSON, through one list of fields so that the two directions cannot drift apart.
 #include <set>
+#include <sstream>
 #include <stdexcept>
 
 #include "mlg_stereo/common/json.hpp"
@@ -128,6 +129,15 @@ TrainerOptions trainer_options_from_json(const std::string& text, const std::str
   for_each_field(o, Reader{j, source, known});
   for (const auto& [key, value] : j.as_object()) {
     if (!known.count(key)) throw std::runtime_error(source + ": unknown training option '" + key + "'");
+  }
+  // The loss covers the network's range (Trainer derives it); options that say otherwise were written when the
+  // loss had its own range, and resuming them would change what the run trains.
+  if (j.find("loss_max_disparity") && o.loss.max_disparity != static_cast<double>(o.max_disparity)) {
+    std::ostringstream m;
+    m << source << ": loss_max_disparity " << o.loss.max_disparity << " differs from the network range max_disparity "
+      << o.max_disparity << " (written when the loss had a range of its own): the trainer now supervises the "
+      << "network's range, so this run cannot continue as it was";
+    throw std::runtime_error(m.str());
   }
   return o;
 }

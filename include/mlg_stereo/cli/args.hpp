@@ -65,6 +65,15 @@ class ArgParser {
   std::vector<OptionSpec> options_;
 };
 
+// "LO..HI", as help strings and messages write a range (of common/setting_ranges.hpp).
+std::string range_text(int lo, int hi);
+
+// A --option giving the network's disparity range (train, bench): a multiple of ranges::kNetworkDisparityStep
+// within its bounds, or `fallback` when absent; ValueError naming --option otherwise.
+int network_disparity_value(const ParsedArgs& args, const std::string& option, int fallback);
+// What such an option's help says of its values: "multiple of 32 in 32..768".
+std::string network_disparity_help();
+
 // "WxH" -> (W, H); throws ValueError naming --option unless both lie in [lo, hi].
 std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::string& value, int64_t lo, int64_t hi);
 

@@ -6,6 +6,9 @@
 namespace mlg_stereo::ranges {
 
 constexpr int kMinIterations = 1, kMaxIterations = 64;
+// The network's own disparity range (RunSettings::max_disparity; train and bench --max-disp): a multiple of
+// kNetworkDisparityStep within these bounds.
+constexpr int kNetworkDisparityStep = 32, kMinNetworkDisparity = 32, kMaxNetworkDisparity = 768;
 // Search range in input-image pixels (node max_disparity, infer/eval --max-disp).
 constexpr int kMinDisparityRange = 16, kMaxDisparityRange = 3072;
 constexpr double kMinScale = 0.1, kMaxScale = 1.0;  // explicit matching scale; 0 means automatic

@@ -25,6 +25,7 @@ struct TrainerOptions {
   int64_t batch_size = 2;
   int64_t train_iterations = 22;
   int64_t max_disparity = 192;  // the network's disparity range while training (RunSettings)
+  // loss.max_disparity is the Trainer's to set: it equals max_disparity (the loss covers the network's range).
   SequenceLossOptions loss;
   AugmentationOptions augmentation;
   double learning_rate = 2e-4;  // peak of the one-cycle schedule
