@@ -1,0 +1,97 @@
+// `mlg_stereo train` and `bench` through the binary: the folders a run records, and ranges that the help and
+// the messages take from common/setting_ranges.hpp.
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "cli_test_support.hpp"
+#include "mlg_stereo/common/json.hpp"
+#include "mlg_stereo/common/setting_ranges.hpp"
+#include "mlg_stereo/weights/safetensors.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace ranges = mlg_stereo::ranges;
+
+std::string iteration_range() {
+  return std::to_string(ranges::kMinIterations) + ".." + std::to_string(ranges::kMaxIterations);
+}
+std::string network_range() {
+  return "multiple of " + std::to_string(ranges::kNetworkDisparityStep) + " in " +
+         std::to_string(ranges::kMinNetworkDisparity) + ".." + std::to_string(ranges::kMaxNetworkDisparity);
+}
+
+TEST(TrainCli, HelpAndMessagesStateTheSettingRanges) {
+  for (const char* command : {"train", "bench"}) {
+    const auto r = run_cli(std::string(command) + " --help");
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find(iteration_range()), std::string::npos) << command << ": " << r.output;
+    EXPECT_NE(r.output.find(network_range()), std::string::npos) << command << ": " << r.output;
+  }
+  auto r = run_cli("bench --iters " + std::to_string(ranges::kMaxIterations + 1) + " --no-sgbm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("--iters: expected " + iteration_range()), std::string::npos) << r.output;
+  r = run_cli("bench --max-disp " + std::to_string(ranges::kNetworkDisparityStep + 1) + " --no-sgbm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("--max-disp must be a multiple of"), std::string::npos) << r.output;
+  const auto out = fs::temp_directory_path() / ("mlg_stereo_train_ranges_" + std::to_string(::getpid()));
+  r = run_cli("train --output " + out.string() + " --max-disp " +
+              std::to_string(ranges::kMaxNetworkDisparity + ranges::kNetworkDisparityStep));
+  std::error_code ec;
+  fs::remove_all(out, ec);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("--max-disp must be in " + std::to_string(ranges::kMinNetworkDisparity) + ".." +
+                          std::to_string(ranges::kMaxNetworkDisparity)),
+            std::string::npos)
+      << r.output;
+}
+
+// Photo textures need OpenCV to be read (a libtorch-only build refuses --textures).
+#ifdef MLG_STEREO_HAVE_OPENCV
+class TrainRecordsPaths : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("mlg_stereo_train_paths_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  fs::path dir_;
+};
+
+// A texture folder given as an absolute path is recorded relative to the working folder in the checkpoint,
+// the model file and the summary, and the run resumes from it.
+TEST_F(TrainRecordsPaths, AbsoluteTextureFolderIsRecordedRelativeToTheWorkingFolder) {
+  const auto textures = (dir_ / "textures").string();
+  auto r = run_cli("scenes --out " + textures + " --count 1 --size 160x96 --max-disp 16 --seed 3");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto run = (dir_ / "run").string();
+  const std::string options = " --batch 1 --crop 128x64 --scene 160x80 --scene-max-disp 16 --iters 2 --max-disp 64"
+                              " --threads 1 --realistic-scenes --textures " + textures + "/";
+  r = run_cli("train --output " + run + " --steps 2 --stop-after 1" + options);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string relative = fs::path(textures).lexically_relative(fs::current_path()).string();
+  ASSERT_FALSE(relative.empty());
+  ASSERT_NE(relative.front(), '/');
+  for (const char* file : {"checkpoint.safetensors", "model.safetensors"}) {
+    const auto meta = mlg_stereo::load_safetensors(run + "/" + file).metadata;
+    const auto recorded = mlg_stereo::parse_json(meta.at("trainer_options")).at("scene_textures").as_array();
+    ASSERT_EQ(recorded.size(), 1u) << file;
+    EXPECT_EQ(recorded[0].as_string(), relative) << file;
+  }
+  const auto data = mlg_stereo::load_json_file(run + "/summary.json").at("data").as_string();
+  EXPECT_NE(data.find("photo textures from " + relative + " ("), std::string::npos) << data;
+  r = run_cli("train --output " + run + " --resume --threads 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("at step 2/2"), std::string::npos) << r.output;
+}
+#endif
+
+}  // namespace
