@@ -53,6 +53,7 @@ file(GLOB_RECURSE COMMON_SOURCES CONFIGURE_DEPENDS src/common/*.cpp)
 file(GLOB_RECURSE WEIGHTS_SOURCES CONFIGURE_DEPENDS src/weights/*.cpp)
 file(GLOB_RECURSE NETWORK_SOURCES CONFIGURE_DEPENDS src/network/*.cpp src/model/*.cpp)
 file(GLOB_RECURSE TRAINING_SOURCES CONFIGURE_DEPENDS src/training/*.cpp)
+file(GLOB_RECURSE EVALUATION_SOURCES CONFIGURE_DEPENDS src/evaluation/*.cpp)
 
 # libtorch only, each on the one before: JSON, share paths, device/precision/threads, setting ranges;
 mlg_library(mlg_stereo_common SOURCES ${COMMON_SOURCES} LIBS ${TORCH_LIBRARIES} Threads::Threads ${CMAKE_DL_LIBS})
@@ -60,8 +61,11 @@ mlg_library(mlg_stereo_common SOURCES ${COMMON_SOURCES} LIBS ${TORCH_LIBRARIES} 
 mlg_library(mlg_stereo_weights SOURCES ${WEIGHTS_SOURCES} LIBS mlg_stereo_common PCH_FROM mlg_stereo_common)
 # the MLG-Stereo network modules, the model and its file format;
 mlg_library(mlg_stereo_network SOURCES ${NETWORK_SOURCES} LIBS mlg_stereo_weights PCH_FROM mlg_stereo_common)
+# disparity metrics, the measures without ground truth and the dense baselines' hole filling;
+mlg_library(mlg_stereo_evaluation SOURCES ${EVALUATION_SOURCES} LIBS mlg_stereo_common PCH_FROM mlg_stereo_common)
 # generated scenes, augmentation, losses, optimiser and the trainer.
-mlg_library(mlg_stereo_training SOURCES ${TRAINING_SOURCES} LIBS mlg_stereo_network PCH_FROM mlg_stereo_common)
+mlg_library(mlg_stereo_training SOURCES ${TRAINING_SOURCES} LIBS mlg_stereo_network mlg_stereo_evaluation
+  PCH_FROM mlg_stereo_common)
 
 if(OpenCV_FOUND)
   file(GLOB_RECURSE CORE_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/geometry/*.cpp src/matchers/*.cpp)

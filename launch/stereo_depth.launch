@@ -21,6 +21,7 @@
   <arg name="depth_encoding" default="32FC1"/>         <!-- 32FC1 metres (NaN) | 16UC1 millimetres (0) -->
   <!-- Initial dynamic reconfigure values (rqt_reconfigure changes them at run time). -->
   <arg name="iterations" default="32"/>
+  <arg name="refinement_radius" default="6"/>         <!-- mlg: full-resolution refinement band, px; 0 = off -->
   <arg name="max_disparity" default="256"/>           <!-- input-image pixels, as stereo_image_proc's range -->
   <arg name="input_scale" default="0.0"/>             <!-- 0 = auto: the range fits the model's trained one -->
   <arg name="point_cloud_decimation" default="1"/>
@@ -56,6 +57,7 @@
       <param name="image_transport" value="$(arg image_transport)"/>
       <param name="depth_encoding" value="$(arg depth_encoding)"/>
       <param name="iterations" value="$(arg iterations)"/>
+      <param name="refinement_radius" value="$(arg refinement_radius)"/>
       <param name="max_disparity" value="$(arg max_disparity)"/>
       <param name="input_scale" value="$(arg input_scale)"/>
       <param name="point_cloud_decimation" value="$(arg point_cloud_decimation)"/>

@@ -25,6 +25,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/matchers/guided_refinement.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #endif
 #ifdef MLG_STEREO_HAVE_CUDA
@@ -45,6 +46,9 @@ const cli::ArgParser& parser() {
       {"size", "WxH", "input size (repeatable; default 640x480)", true},
       {"iters", "N", "iteration count, " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
                          " (repeatable; default 8)", true},
+      {"refine", "R", "the mlg backend's refinement band, matched px, 0.." + std::to_string(ranges::kMaxRefinementRadius) +
+                          ", 0 = off (default " + std::to_string(ranges::kDefaultRefinementRadius) +
+                          "; timed as the stage 'refinement'; builds without OpenCV have none)"},
       {"max-disp", "D", "network disparity range, " + cli::network_disparity_help() + " (default 192)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       {"precision", "P", "fp32 | fp16 | bf16 (repeatable; default fp32)", true},
@@ -82,6 +86,7 @@ struct BenchSettings {
   std::vector<Case> cases;
   int64_t max_disparity = 192, runs = 3;
   int threads = 0;
+  int refinement_radius = ranges::kDefaultRefinementRadius;
   bool sgbm = true;
 };
 
@@ -99,6 +104,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   s.json = a.value("json");
   s.max_disparity = cli::network_disparity_value(a, "max-disp", 192);
   s.runs = a.int_value("runs", 3, 1, 1000);
+  s.refinement_radius = a.int_value("refine", ranges::kDefaultRefinementRadius, 0, ranges::kMaxRefinementRadius);
   s.threads = a.int_value("threads", 0, 0, 1024);
   s.sgbm = !a.flag("no-sgbm");
   auto sizes = a.values("size");
@@ -221,12 +227,31 @@ double peak_mb(const torch::Device& device) {
 #endif
 }
 
+#ifdef MLG_STEREO_HAVE_OPENCV
+cv::Mat grey_of(const torch::Tensor& rgb) {  // 1 x 3 x H x W float 0..255 -> CV_8UC1
+  auto grey = (0.299 * rgb[0][0] + 0.587 * rgb[0][1] + 0.114 * rgb[0][2]).clamp(0, 255).to(torch::kUInt8).contiguous();
+  return cv::Mat(static_cast<int>(grey.size(0)), static_cast<int>(grey.size(1)), CV_8UC1, grey.data_ptr()).clone();
+}
+
+// What the mlg backend does after the network (matchers/mlg_matcher.cpp): the band refinement on the CPU.
+void refine(const cv::Mat& left, const cv::Mat& right, const torch::Tensor& disparity, int radius) {
+  auto d = disparity.to(torch::kCPU, torch::kFloat32).contiguous();
+  const cv::Mat estimate(left.rows, left.cols, CV_32FC1, d.data_ptr<float>());
+  GuidedRefinementOptions options;
+  options.radius = radius;
+  refine_in_band(left, right, estimate, options);
+}
+#endif
+
 CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, const torch::Device& device) {
   const auto pair = make_pair(s, c.width, c.height);
   const auto dtype = parse_precision(c.precision, device);
   model->to(device, dtype);
   const auto l = pair.left.to(device, dtype), r = pair.right.to(device, dtype);
   const RunSettings settings{c.iterations, s.max_disparity, false};
+#ifdef MLG_STEREO_HAVE_OPENCV
+  const cv::Mat grey_left = grey_of(pair.left), grey_right = grey_of(pair.right);
+#endif
   torch::InferenceMode guard;
   model->forward(l, r, settings);  // warm-up: allocator pools, position-embedding caches
   reset_peak(device);
@@ -235,8 +260,14 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
   for (int64_t i = 0; i < s.runs; ++i) {
     StageTimer timer(device);
     const auto start = Clock::now();
-    model->forward(l, r, settings, &timer);
+    const auto output = model->forward(l, r, settings, &timer);
     timer.mark("upsampling");  // syncs the device for the total
+#ifdef MLG_STEREO_HAVE_OPENCV
+    if (s.refinement_radius > 0) {
+      refine(grey_left, grey_right, output.disparity, s.refinement_radius);
+      timer.mark("refinement");
+    }
+#endif
     totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
     for (const auto& [k, v] : timer.stages_ms()) stages[k].push_back(v);
   }
@@ -253,7 +284,7 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
 const char* const kStageOrder[] = {"backbone_windows",   "backbone_full_image", "fusion_and_heads",
                                    "local_cost_volume",  "initial_disparity",   "global_cost_volume",
                                    "lgru_prepare",       "lgru_iterations",     "lgru_per_iteration",
-                                   "upsampling"};
+                                   "upsampling",         "refinement"};
 
 void print_result(const CaseResult& r, const std::string& name, const std::string& device) {
   std::cout << std::fixed << std::setprecision(1) << name << " " << r.c.width << "x" << r.c.height << ", "

@@ -24,8 +24,10 @@
 #include "mlg_stereo/io/stereo_datasets.hpp"
 #include "mlg_stereo/matchers/scaled_matching.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
-#include "mlg_stereo/training/metrics.hpp"
-#include "mlg_stereo/training/photometric_metrics.hpp"
+#include "mlg_stereo/cli/eval_report.hpp"
+#include "mlg_stereo/evaluation/hole_filling.hpp"
+#include "mlg_stereo/evaluation/metrics.hpp"
+#include "mlg_stereo/evaluation/photometric_metrics.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -43,7 +45,11 @@ const cli::ArgParser& parser() {
                         "file, named mlg:<file stem>; torchscript: the .pt file"},
       {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
       {"iters", "N", "refinement iterations, 1..64 (default 32)"},
-      {"max-disp", "D", "disparity range in input-image pixels, 16..3072 (default 256)"},
+      {"refine", "R", "mlg: half-width (matched px) of the band around the network's estimate that semi-global "
+                      "matching refines it in, 0 = off, 0.." + std::to_string(ranges::kMaxRefinementRadius) +
+                      " (default " + std::to_string(ranges::kDefaultRefinementRadius) + ")"},
+      {"max-disp", "D", "disparity range in input-image pixels, 16..3072, for every pair and backend (default: "
+                        "each pair's own, see below)"},
       {"scale", "S", "match at S times the input size, or auto (default): the range fits the model's trained one"},
       {"pairs", "LIST", "comma-separated pair names to evaluate (default: all)"},
       {"limit", "N", "evaluate the first N pairs only"},
@@ -59,8 +65,12 @@ const cli::ArgParser& parser() {
 
 std::string usage() {
   return "usage: mlg_stereo eval --dataset KIND --root DIR [--backend mlg,sgbm] [options]\n\n"
-         "Metrics: EPE (px, predicted pixels), bad 0.5/1/2/3 (% > x px), D1 (% > 3 px and > 5%), density.\n"
-         "All pixels with ground truth, and non-occluded ones where the dataset has masks. Error maps:\n"
+         "Range: without --max-disp every backend gets each pair's own range: a middeval3 scene's calib.txt ndisp, else\n"
+         "middlebury2001 32, kitti2012/kitti2015/sceneflow 192, others width/8; multiple of 16, below the width.\n"
+         "Metrics: EPE (px, predicted pixels), bad 0.5/1/2/3 (% > x px), D1 (% > 3 px and > 5%), density, on\n"
+         "all pixels with ground truth, non-occluded ones where the dataset has masks, and the pixels SGBM (same\n"
+         "range) answers. Baselines beside the backends: 'sgbm filled' (holes filled from the background, as the\n"
+         "KITTI devkit does) and 'sgbm+BACKEND' (SGBM where it answers, the backend elsewhere). Error maps:\n"
          "black no ground truth, magenta hole, dark green < 0.5, green < 1, yellow < 2, orange < 3, red >= 3 px.\n"
          "Pairs without ground truth: photometric error (grey levels, right image warped into the left, holes\n"
          "filled from the background) and left-right consistency (% of pixels within 1 px, holes inconsistent).\n\n"
@@ -76,6 +86,7 @@ struct EvalSettings {
   MatchOptions options;
   double scale = kAutomaticScale;
   bool holes_are_errors = true;
+  bool range_given = false;  // --max-disp; otherwise each pair gets its set's range (evaluation_disparity_range)
 };
 
 EvalSettings read_settings(const cli::ParsedArgs& a) {
@@ -109,6 +120,9 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.precision = a.value("precision", "fp32");
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
+  s.options.refinement_radius =
+      a.int_value("refine", ranges::kDefaultRefinementRadius, 0, ranges::kMaxRefinementRadius);
+  s.range_given = a.has("max-disp");
   s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");
   s.holes_are_errors = !a.flag("holes-not-errors");
@@ -137,109 +151,43 @@ torch::Tensor tensor_of(const cv::Mat& m) {
   return torch::from_blob(f.data, {f.rows, f.cols}, torch::kFloat).clone();
 }
 
-struct PairResult {
-  std::string pair;
-  bool has_truth = false;
-  DisparityMetrics all, nonocc;
-  bool has_nonocc = false;
-  PhotometricMetrics photometric;  // pairs without ground truth
-  double ms = 0;
-  double scale = 1;
+// A backend column with the matcher that fills it.
+struct BackendColumn {
+  EvalColumn column;
+  std::string kind, model;  // what create_matcher gets: mlg | sgbm | torchscript, and the model file
+  std::unique_ptr<StereoMatcher> matcher;
+  BackendColumn(bool holes, std::string name, std::string kind_, std::string model_)
+      : column(holes), kind(std::move(kind_)), model(std::move(model_)) {
+    column.name = std::move(name);
+  }
 };
 
-struct BackendResult {
-  std::string backend, label;  // backend: the column name ("sgbm", "mlg" or "mlg:<model stem>")
-  std::string kind, model;     // what create_matcher gets: mlg | sgbm | torchscript, and the model file
-  std::vector<PairResult> pairs;
-  MetricsAccumulator all, nonocc;
-  explicit BackendResult(bool holes) : all(holes), nonocc(holes) {}
-};
-
-JsonValue metrics_json(const DisparityMetrics& m) {
-  JsonValue j = JsonValue::object();
-  auto num = [](double v) { return std::isfinite(v) ? JsonValue(v) : JsonValue(); };
-  j["epe"] = num(m.epe);
-  j["bad_0_5"] = num(m.bad_0_5);
-  j["bad_1"] = num(m.bad_1);
-  j["bad_2"] = num(m.bad_2);
-  j["bad_3"] = num(m.bad_3);
-  j["d1"] = num(m.d1);
-  j["density"] = num(m.density);
-  j["evaluated_pixels"] = m.evaluated_pixels;
-  return j;
-}
-
-std::string row(const std::string& pair, const std::string& backend, const DisparityMetrics& m, double ms) {
-  std::ostringstream o;
-  o << std::fixed << std::setprecision(2) << "| " << pair << " | " << backend << " | " << m.epe << " | " << m.bad_0_5
-    << " | " << m.bad_1 << " | " << m.bad_2 << " | " << m.bad_3 << " | " << m.d1 << " | " << 100.0 * m.density
-    << " | ";
-  if (ms >= 0) o << std::setprecision(0) << ms;
-  o << " |\n";
-  return o.str();
-}
-
-std::string table(const std::vector<BackendResult>& results, bool nonocc) {
-  std::string t =
-      "| pair | backend | EPE px | bad 0.5 % | bad 1 % | bad 2 % | bad 3 % | D1 % | density % | time ms |\n"
-      "|---|---|---|---|---|---|---|---|---|---|\n";
-  const size_t n = results.front().pairs.size();
-  for (size_t i = 0; i < n; ++i) {
-    for (const auto& r : results) {
-      const auto& p = r.pairs[i];
-      if (p.has_truth && (!nonocc || p.has_nonocc)) t += row(p.pair, r.backend, nonocc ? p.nonocc : p.all, p.ms);
+std::vector<BackendColumn> make_columns(const EvalSettings& s) {
+  std::vector<BackendColumn> columns;
+  for (const auto& backend : s.backends) {
+    // Several mlg model files: one column each, so that models are compared in one run on the same pairs.
+    const auto models = split_list(s.spec.model, ',');
+    const bool several = backend == "mlg" && models.size() > 1;
+    for (const auto& model : several ? models : std::vector<std::string>{backend == "sgbm" ? "" : s.spec.model}) {
+      columns.emplace_back(s.holes_are_errors, several ? "mlg:" + fs::path(model).stem().string() : backend,
+                           backend, model);
+      MatcherSpec spec = s.spec;
+      spec.backend = backend;
+      spec.model = model;
+      if (backend != "mlg") spec.config.clear();
+      columns.back().matcher = create_matcher(spec);
+      columns.back().column.description = columns.back().matcher->name();
     }
   }
-  for (const auto& r : results) {
-    double ms = 0;
-    int64_t with_truth = 0;
-    for (const auto& p : r.pairs) ms += p.has_truth ? p.ms : 0.0, with_truth += p.has_truth;
-    t += row("**mean of " + std::to_string(with_truth) + "**", r.backend,
-             nonocc ? r.nonocc.mean_per_pair() : r.all.mean_per_pair(), ms / std::max<int64_t>(with_truth, 1));
-  }
-  return t;
+  return columns;
 }
 
-std::string photometric_row(const std::string& pair, const std::string& backend, const PhotometricMetrics& m, double ms) {
-  std::ostringstream o;
-  o << std::fixed << std::setprecision(2) << "| " << pair << " | " << backend << " | " << m.photometric_error << " | "
-    << m.lr_consistency << " | " << 100.0 * m.density << " | " << std::setprecision(0) << ms << " |\n";
-  return o.str();
-}
-
-// Pairs without ground truth; the mean row averages each measure over the pairs.
-std::string photometric_table(const std::vector<BackendResult>& results) {
-  std::string t = "| pair | backend | photometric error (grey levels) | LR consistency % | density % | time ms |\n"
-                  "|---|---|---|---|---|---|\n";
-  for (size_t i = 0; i < results.front().pairs.size(); ++i) {
-    for (const auto& r : results) {
-      const auto& p = r.pairs[i];
-      if (!p.has_truth) t += photometric_row(p.pair, r.backend, p.photometric, p.ms);
-    }
-  }
-  for (const auto& r : results) {
-    PhotometricMetrics mean;
-    double ms = 0;
-    int64_t n = 0;
-    for (const auto& p : r.pairs) {
-      if (p.has_truth) continue;
-      mean.photometric_error += p.photometric.photometric_error;
-      mean.lr_consistency += p.photometric.lr_consistency;
-      mean.density += p.photometric.density;
-      ms += p.ms;
-      ++n;
-    }
-    const double k = 1.0 / static_cast<double>(std::max<int64_t>(n, 1));
-    mean.photometric_error *= k, mean.lr_consistency *= k, mean.density *= k;
-    t += photometric_row("**mean of " + std::to_string(n) + "**", r.backend, mean, ms * k);
-  }
-  return t;
-}
-
-void write_maps(const EvalSettings& s, const std::string& backend, const std::string& pair, const cv::Mat& disparity,
+void write_maps(const EvalSettings& s, const std::string& column, const std::string& pair, const cv::Mat& disparity,
                 const cv::Mat& gt) {
   if (s.out.empty()) return;
-  const fs::path dir = fs::path(s.out) / "error_maps" / backend;
+  std::string folder = column;
+  std::replace(folder.begin(), folder.end(), ' ', '_');
+  const fs::path dir = fs::path(s.out) / "error_maps" / folder;
   fs::create_directories(dir);
   std::string stem = pair;
   std::replace(stem.begin(), stem.end(), '/', '_');
@@ -251,136 +199,181 @@ void write_maps(const EvalSettings& s, const std::string& backend, const std::st
   write_image((dir / (stem + "_disparity.png")).string(), colorize_disparity(disparity, finite_quantile(gt, 0.99)));
 }
 
-void score_with_truth(const StereoDatasetSample& sample, const cv::Mat& disparity, BackendResult& r, PairResult& p) {
-  const auto pred = tensor_of(disparity), gt = tensor_of(sample.disparity);
-  const auto has_truth = torch::isfinite(gt);
-  p.all = r.all.add(pred, gt, has_truth);
-  if (!sample.nonocc.empty()) {
-    p.has_nonocc = true;
-    p.nonocc = r.nonocc.add(pred, gt, has_truth & (tensor_of(sample.nonocc) > 0));
-  }
-  std::cerr << std::fixed << std::setprecision(2) << "  " << r.backend << " " << p.pair << ": bad-2 " << p.all.bad_2
-            << "%, EPE " << p.all.epe << " px, scale " << std::setprecision(3) << p.scale << ", "
-            << std::setprecision(0) << p.ms << " ms\n";
+// One pair's ground truth as the three pixel sets it is scored on.
+struct Truth {
+  torch::Tensor gt, has_truth, nonocc, sgbm_answers;  // nonocc undefined when the dataset has no mask
+};
+
+Truth truth_of(const StereoDatasetSample& sample, const cv::Mat& sgbm_disparity) {
+  Truth t;
+  t.gt = tensor_of(sample.disparity);
+  t.has_truth = torch::isfinite(t.gt);
+  if (!sample.nonocc.empty()) t.nonocc = t.has_truth & (tensor_of(sample.nonocc) > 0);
+  t.sgbm_answers = t.has_truth & torch::isfinite(tensor_of(sgbm_disparity));
+  return t;
+}
+
+void score_with_truth(const Truth& t, const cv::Mat& disparity, EvalPairResult& p) {
+  const auto pred = tensor_of(disparity);
+  p.has_truth = true;
+  p.all_counts = count_disparity_errors(pred, t.gt, t.has_truth);
+  if (t.nonocc.defined()) p.has_nonocc = true, p.nonocc_counts = count_disparity_errors(pred, t.gt, t.nonocc);
+  p.sgbm_answers_counts = count_disparity_errors(pred, t.gt, t.sgbm_answers);
 }
 
 // The right view's disparity comes from matching the mirrored pair (mirrored right as the left view).
-PhotometricMetrics score_without_truth(StereoMatcher& matcher, const EvalSettings& s, const StereoDatasetSample& sample,
-                                       const cv::Mat& disparity) {
+PhotometricMetrics score_without_truth(StereoMatcher& matcher, const EvalSettings& s, const MatchOptions& options,
+                                       const StereoDatasetSample& sample, const cv::Mat& disparity) {
   cv::Mat left_mirror, right_mirror, right_disparity;
   cv::flip(sample.right, left_mirror, 1);
   cv::flip(sample.left, right_mirror, 1);
-  cv::flip(match_input_range(matcher, left_mirror, right_mirror, s.options, s.scale).result.disparity, right_disparity,
-           1);
-  const auto m = photometric_metrics(tensor_of(to_grey8(sample.left)), tensor_of(to_grey8(sample.right)),
-                                     tensor_of(disparity), tensor_of(right_disparity));
-  std::cerr << std::fixed << std::setprecision(2) << "  " << sample.name << ": photometric error "
-            << m.photometric_error << ", LR consistency " << m.lr_consistency << "%, density " << 100.0 * m.density
-            << "%\n";
+  cv::flip(match_input_range(matcher, left_mirror, right_mirror, options, s.scale).result.disparity, right_disparity, 1);
+  return photometric_metrics(tensor_of(to_grey8(sample.left)), tensor_of(to_grey8(sample.right)), tensor_of(disparity),
+                             tensor_of(right_disparity));
+}
+
+struct Matched {
+  cv::Mat disparity;
+  double ms = 0, scale = 1;
+};
+
+Matched run_matcher(StereoMatcher& matcher, const StereoDatasetSample& sample, const MatchOptions& options,
+                    double scale) {
+  const auto start = std::chrono::steady_clock::now();
+  const auto match = match_input_range(matcher, sample.left, sample.right, options, scale);
+  Matched m;
+  m.disparity = match.result.disparity;
+  m.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  m.scale = match.scale;
   return m;
 }
 
-void evaluate_backend(const EvalSettings& s, const std::vector<StereoDatasetEntry>& entries, BackendResult& r) {
-  MatcherSpec spec = s.spec;
-  spec.backend = r.kind;
-  spec.model = r.model;
-  if (r.kind != "mlg") spec.config.clear();
-  const auto matcher = create_matcher(spec);
-  r.label = matcher->name();
-  for (const auto& entry : entries) {
-    const auto sample = read_stereo_sample(entry);
-    const auto start = std::chrono::steady_clock::now();
-    const auto match = match_input_range(*matcher, sample.left, sample.right, s.options, s.scale);
-    const auto& result = match.result;
-    PairResult p;
-    p.pair = entry.name;
-    p.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    p.scale = match.scale;
-    p.has_truth = !sample.disparity.empty();
-    if (p.has_truth) {
-      score_with_truth(sample, result.disparity, r, p);
-      write_maps(s, r.backend, entry.name, result.disparity, sample.disparity);
-    } else {
-      p.photometric = score_without_truth(*matcher, s, sample, result.disparity);
-      write_maps(s, r.backend, entry.name, result.disparity, cv::Mat());
-    }
-    r.pairs.push_back(p);
+void log_pair(const std::string& column, const EvalPairResult& p) {
+  std::cerr << std::fixed << std::setprecision(2) << "  " << column << " " << p.pair << " (range " << p.range << "): ";
+  if (p.has_truth) {
+    const auto m = finalize_metrics(p.all_counts), a = finalize_metrics(p.sgbm_answers_counts);
+    std::cerr << "bad-2 " << m.bad_2 << "%, EPE " << m.epe << " px; where SGBM answers bad-2 " << a.bad_2 << "%";
+  } else {
+    std::cerr << "photometric error " << p.photometric.photometric_error << ", LR consistency "
+              << p.photometric.lr_consistency << "%";
   }
+  std::cerr << ", scale " << std::setprecision(3) << p.scale << ", " << std::setprecision(0) << p.ms << " ms\n";
 }
 
-JsonValue results_json(const EvalSettings& s, const std::vector<BackendResult>& results) {
-  JsonValue j = JsonValue::object();
-  j["dataset"] = to_string(s.kind);
-  j["root"] = s.root;
-  j["iterations"] = static_cast<int64_t>(s.options.iterations);
-  j["max_disparity"] = static_cast<int64_t>(s.options.max_disparity);
-  j["holes_are_errors"] = s.holes_are_errors;
-  JsonValue backends = JsonValue::object();
-  for (const auto& r : results) {
-    JsonValue b = JsonValue::object();
-    b["matcher"] = r.label;
-    b["mean"] = metrics_json(r.all.mean_per_pair());
-    b["pixel_weighted"] = metrics_json(r.all.pixel_weighted());
-    if (r.nonocc.pairs() > 0) b["mean_nonocc"] = metrics_json(r.nonocc.mean_per_pair());
-    JsonValue pairs = JsonValue::array();
-    for (const auto& p : r.pairs) {
-      JsonValue pj = JsonValue::object();
-      pj["pair"] = p.pair;
-      if (p.has_truth) {
-        pj["all"] = metrics_json(p.all);
-        if (p.has_nonocc) pj["nonocc"] = metrics_json(p.nonocc);
-      } else {
-        pj["photometric_error"] = p.photometric.photometric_error;
-        pj["lr_consistency"] = p.photometric.lr_consistency;
-        pj["density"] = p.photometric.density;
-      }
-      pj["ms"] = p.ms;
-      pj["scale"] = p.scale;
-      pairs.push_back(pj);
-    }
-    b["pairs"] = pairs;
-    backends[r.backend] = b;
+// Baselines for pairs with ground truth, from SGBM's result: its holes filled as the KITTI devkit fills
+// them, and filled by each network column's estimate.
+std::vector<EvalColumn> make_baselines(const EvalSettings& s, const std::vector<BackendColumn>& backends) {
+  std::vector<EvalColumn> out;
+  out.emplace_back(s.holes_are_errors);
+  out.back().name = "sgbm filled";
+  out.back().baseline = true;
+  out.back().description = "SGBM, holes filled from the background (KITTI devkit interpolation)";
+  for (const auto& b : backends) {
+    if (b.kind == "sgbm") continue;
+    out.emplace_back(s.holes_are_errors);
+    out.back().name = "sgbm+" + b.column.name;
+    out.back().baseline = true;
+    out.back().description = "SGBM where it answers, " + b.column.name + " elsewhere";
   }
-  j["backends"] = backends;
-  return j;
+  return out;
+}
+
+cv::Mat filled_from_background(const cv::Mat& disparity) {
+  cv::Mat out = disparity.clone();
+  fill_holes_from_background(out.ptr<float>(), out.cols, out.rows);
+  return out;
+}
+
+cv::Mat filled_from(const cv::Mat& disparity, const cv::Mat& fallback) {
+  cv::Mat out = disparity.clone();
+  fill_holes_from(out.ptr<float>(), fallback.ptr<float>(), static_cast<int64_t>(out.total()));
+  return out;
+}
+
+void evaluate_pair(const EvalSettings& s, const StereoDatasetEntry& entry, StereoMatcher& sgbm,
+                   std::vector<BackendColumn>& backends, std::vector<EvalColumn>& baselines) {
+  const auto sample = read_stereo_sample(entry);
+  MatchOptions options = s.options;
+  if (!s.range_given) options.max_disparity = evaluation_disparity_range(entry, sample.left.cols);
+  // SGBM at the pair's range: a column of its own when asked for, and the reference pixel set either way.
+  const Matched reference = run_matcher(sgbm, sample, options, kAutomaticScale);
+  const bool has_truth = !sample.disparity.empty();
+  Truth truth;
+  if (has_truth) truth = truth_of(sample, reference.disparity);
+  std::vector<Matched> matched;
+  for (auto& b : backends) {
+    matched.push_back(b.kind == "sgbm" ? reference : run_matcher(*b.matcher, sample, options, s.scale));
+    EvalPairResult p;
+    p.pair = entry.name;
+    p.range = options.max_disparity;
+    p.ms = matched.back().ms;
+    p.scale = matched.back().scale;
+    if (has_truth) {
+      score_with_truth(truth, matched.back().disparity, p);
+    } else {
+      p.photometric = score_without_truth(*b.matcher, s, options, sample, matched.back().disparity);
+    }
+    log_pair(b.column.name, p);
+    write_maps(s, b.column.name, entry.name, matched.back().disparity, sample.disparity);
+    b.column.add(p);
+  }
+  if (!has_truth) {
+    for (auto& c : baselines) {  // keeps the columns' pairs aligned; baselines are not reported without truth
+      EvalPairResult p;
+      p.pair = entry.name;
+      p.range = options.max_disparity;
+      c.add(p);
+    }
+    return;
+  }
+  size_t next = 1;  // baselines[0] is "sgbm filled", then one per non-SGBM backend in order
+  for (size_t i = 0; i <= backends.size(); ++i) {
+    const bool background = i == backends.size();
+    if (!background && backends[i].kind == "sgbm") continue;
+    EvalColumn& c = background ? baselines[0] : baselines[next++];
+    const cv::Mat d = background ? filled_from_background(reference.disparity)
+                                 : filled_from(reference.disparity, matched[i].disparity);
+    EvalPairResult p;
+    p.pair = entry.name;
+    p.range = options.max_disparity;
+    p.ms = reference.ms + (background ? 0.0 : matched[i].ms);
+    score_with_truth(truth, d, p);
+    log_pair(c.name, p);
+    write_maps(s, c.name, entry.name, d, sample.disparity);
+    c.add(p);
+  }
 }
 
 int run(const EvalSettings& s) {
   const auto entries = select_pairs(s);
-  std::vector<BackendResult> results;
-  for (const auto& backend : s.backends) {
-    // Several mlg model files: one column each, so that models are compared in one run on the same pairs.
-    const auto models = split_list(s.spec.model, ',');
-    const bool several = backend == "mlg" && models.size() > 1;
-    for (const auto& model : several ? models : std::vector<std::string>{backend == "sgbm" ? "" : s.spec.model}) {
-      results.emplace_back(s.holes_are_errors);
-      BackendResult& r = results.back();
-      r.kind = backend;
-      r.model = model;
-      r.backend = several ? "mlg:" + fs::path(model).stem().string() : backend;
-      std::cerr << "evaluating " << r.backend << " on " << entries.size() << " " << to_string(s.kind) << " pairs\n";
-      evaluate_backend(s, entries, r);
-    }
-  }
-  std::string md = "# " + to_string(s.kind) + " (" + s.root + "), " + std::to_string(s.options.iterations) +
-                   " iterations, max disparity " + std::to_string(s.options.max_disparity) + " input px, scale " +
-                   (s.scale == kAutomaticScale ? std::string("auto") : std::to_string(s.scale)) + "\n\n";
-  for (const auto& r : results) md += "- " + r.backend + ": " + r.label + "\n";
-  const auto& first = results.front().pairs;
-  const bool any_truth = std::any_of(first.begin(), first.end(), [](const PairResult& p) { return p.has_truth; });
-  const bool any_without = std::any_of(first.begin(), first.end(), [](const PairResult& p) { return !p.has_truth; });
-  if (any_truth) {
-    md += std::string("\n## All pixels with ground truth") + (s.holes_are_errors ? " (holes count as errors)" : "") +
-          "\n\n" + table(results, false);
-  }
-  if (results.front().nonocc.pairs() > 0) md += "\n## Non-occluded pixels\n\n" + table(results, true);
-  if (any_without) md += "\n## Pairs without ground truth\n\n" + photometric_table(results);
+  auto backends = make_columns(s);
+  auto baselines = make_baselines(s, backends);
+  MatcherSpec sgbm_spec;
+  sgbm_spec.backend = "sgbm";
+  const auto sgbm = create_matcher(sgbm_spec);
+  std::cerr << "evaluating " << backends.size() << " backend(s) on " << entries.size() << " " << to_string(s.kind)
+            << " pairs\n";
+  for (const auto& entry : entries) evaluate_pair(s, entry, *sgbm, backends, baselines);
+
+  std::vector<EvalColumn> columns;
+  for (auto& b : backends) columns.push_back(std::move(b.column));
+  const bool any_truth = std::any_of(columns.front().pairs.begin(), columns.front().pairs.end(),
+                                     [](const EvalPairResult& p) { return p.has_truth; });
+  if (any_truth) columns.insert(columns.end(), baselines.begin(), baselines.end());
+  EvalReportHeader header;
+  header.dataset = to_string(s.kind);
+  header.root = s.root;
+  header.iterations = s.options.iterations;
+  header.given_range = s.range_given ? s.options.max_disparity : 0;
+  header.scale = s.scale == kAutomaticScale ? std::string("auto") : std::to_string(s.scale);
+  header.holes_are_errors = s.holes_are_errors;
+  const std::string md = eval_markdown(header, columns);
   std::cout << md;
   if (!s.out.empty()) {
     fs::create_directories(s.out);
     const auto md_path = (fs::path(s.out) / "results.md").string();
     std::ofstream(md_path) << md;
-    save_json_file((fs::path(s.out) / "results.json").string(), results_json(s, results));
+    save_json_file((fs::path(s.out) / "results.json").string(), eval_json(header, columns));
     std::cerr << "wrote " << md_path << ", results.json and error_maps/ in " << s.out << "\n";
   }
   return 0;

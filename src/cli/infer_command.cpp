@@ -48,6 +48,9 @@ const cli::ArgParser& parser() {
       {"model", "FILE", "weights: .safetensors (mlg) or TorchScript .pt (torchscript)"},
       {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
       {"iters", "N", "refinement iterations, 1..64 (default 32; iterative backends)"},
+      {"refine", "R", "mlg: half-width (matched px) of the band around the network's estimate that semi-global "
+                      "matching refines it in, 0 = off, 0.." + std::to_string(ranges::kMaxRefinementRadius) +
+                      " (default " + std::to_string(ranges::kDefaultRefinementRadius) + ")"},
       {"max-disp", "D", "disparity search range in input-image pixels, 16..3072 (default 256)"},
       {"scale", "S", "match at S times the input size, 0 < S <= 1, or auto: the largest scale at which the "
                      "range fits what the model was trained for; outputs stay at input size (default auto)"},
@@ -137,6 +140,8 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.precision = one_of(a, "precision", "fp32", precision_names());
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
+  s.options.refinement_radius =
+      a.int_value("refine", ranges::kDefaultRefinementRadius, 0, ranges::kMaxRefinementRadius);
   s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");
   s.calib = calibration(a);

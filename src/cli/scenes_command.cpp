@@ -1,6 +1,8 @@
 // `mlg_stereo scenes`: writes generated stereo scenes with exact ground truth in the MiddEval3 layout
-// (im0.png, im1.png, disp0GT.pfm, mask0nocc.png), to look at what training sees and to evaluate on scenes
+// (im0.png, im1.png, disp0GT.pfm, mask0nocc.png, calib.txt with the range), to look at what training sees and to evaluate on scenes
 // from a seed no run trained on (`mlg_stereo eval --dataset middeval3 --root DIR`).
+#include <cmath>
+#include <fstream>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -45,8 +47,16 @@ cv::Mat to_mat(const torch::Tensor& plane, int type) {
   return cv::Mat(static_cast<int>(c.size(0)), static_cast<int>(c.size(1)), type, c.data_ptr()).clone();
 }
 
-void write_scene(const fs::path& dir, const StereoSample& s) {
+// The range the scenes were generated for, as Middlebury's calib.txt publishes it (ndisp): what `eval` gives
+// every backend on them. The scenes have no camera, so the file has no cam0/cam1/baseline.
+void write_calib(const fs::path& dir, const SceneGeneratorOptions& o) {
+  std::ofstream(dir / "calib.txt") << "width=" << o.width << "\nheight=" << o.height
+                                    << "\nndisp=" << static_cast<int>(std::ceil(o.max_disparity)) << "\n";
+}
+
+void write_scene(const fs::path& dir, const StereoSample& s, const SceneGeneratorOptions& o) {
   fs::create_directories(dir);
+  write_calib(dir, o);
   write_image((dir / "im0.png").string(), to_bgr(s.left));
   write_image((dir / "im1.png").string(), to_bgr(s.right));
   write_pfm((dir / "disp0GT.pfm").string(), to_mat(s.disparity[0].to(torch::kFloat), CV_32FC1));
@@ -68,7 +78,7 @@ int run(const cli::ParsedArgs& a) {
   for (int64_t i = 0; i < count; ++i) {
     char name[32];
     std::snprintf(name, sizeof(name), "scene_%03lld", static_cast<long long>(i));
-    write_scene(fs::path(a.value("out")) / name, generator.sample(static_cast<uint64_t>(i)));
+    write_scene(fs::path(a.value("out")) / name, generator.sample(static_cast<uint64_t>(i)), o);
   }
   std::cout << "wrote " << count << " scenes of " << o.width << "x" << o.height << " to " << a.value("out") << "\n";
   return 0;

@@ -191,6 +191,25 @@ cv::Mat read_pfm_disparity(const std::string& path) {
 
 bool is_two_view_scene(const fs::path& dir) { return is_file(dir / "im0.png") && is_file(dir / "im1.png"); }
 
+// The `ndisp=N` line of a Middlebury/ETH3D calib.txt; 0 when the file or the line is absent. A line that is
+// there but is no positive number is an error in the file, not a missing value.
+int published_ndisp(const fs::path& calib) {
+  if (!is_file(calib)) return 0;
+  std::ifstream in(calib);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("ndisp=", 0) != 0) continue;
+    try {
+      size_t used = 0;
+      const int n = std::stoi(line.substr(6), &used);
+      if (n > 0) return n;
+    } catch (const std::exception&) {
+    }
+    throw std::runtime_error(calib.string() + ": ndisp is not a positive number: '" + line + "'");
+  }
+  return 0;
+}
+
 // Scenes at <root>, <root>/<scene> or <root>/<split>/<scene>.
 std::vector<StereoDatasetEntry> list_two_view(const fs::path& root, StereoDatasetKind kind) {
   std::vector<fs::path> scenes;
@@ -212,6 +231,8 @@ std::vector<StereoDatasetEntry> list_two_view(const fs::path& root, StereoDatase
     e.right = (dir / "im1.png").string();
     e.disparity = existing_or_empty(dir / "disp0GT.pfm");
     e.nonocc = existing_or_empty(dir / "mask0nocc.png");
+    // ETH3D's calib.txt says ndisp = the image width: a bound, not the scene's range.
+    if (kind == StereoDatasetKind::MiddEval3) e.published_range = published_ndisp(dir / "calib.txt");
     entries.push_back(e);
   }
   return entries;
@@ -406,6 +427,22 @@ StereoDatasetSample read_stereo_sample(const StereoDatasetEntry& e) {
     check_same_size(s.nonocc, s.left, e.nonocc, e.left);
   }
   return s;
+}
+
+int evaluation_disparity_range(const StereoDatasetEntry& entry, int image_width) {
+  int range = entry.published_range;
+  if (range <= 0) {
+    switch (entry.kind) {
+      case StereoDatasetKind::Middlebury2001: range = 32; break;
+      case StereoDatasetKind::Kitti2012:
+      case StereoDatasetKind::Kitti2015:
+      case StereoDatasetKind::SceneFlow: range = 192; break;
+      default: range = image_width / 8; break;
+    }
+  }
+  const int rounded = (range + 15) / 16 * 16;
+  const int image_limit = std::max(16, (image_width - 1) / 16 * 16);
+  return std::clamp(rounded, 16, image_limit);
 }
 
 }  // namespace mlg_stereo

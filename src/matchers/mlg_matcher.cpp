@@ -12,6 +12,8 @@
 #include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/common/json.hpp"
+#include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/matchers/guided_refinement.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/stage_timer.hpp"
 
@@ -98,6 +100,12 @@ class MlgMatcher : public StereoMatcher {
     MatchResult result;
     result.disparity = cv::Mat(left.rows, left.cols, CV_32FC1);
     std::memcpy(result.disparity.data, disp.data_ptr<float>(), sizeof(float) * disp.numel());
+    if (options.refinement_radius > 0) {
+      GuidedRefinementOptions refine;
+      refine.radius = options.refinement_radius;
+      result.disparity = refine_in_band(to_grey8(left), to_grey8(right), result.disparity, refine).disparity;
+      timer.mark("refine");
+    }
     result.confidence = cv::Mat(left.rows, left.cols, CV_32FC1);
     std::memcpy(result.confidence.data, conf.data_ptr<float>(), sizeof(float) * conf.numel());
     result.max_disparity_used = static_cast<int>(out.max_disparity_used);

@@ -36,6 +36,7 @@ DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left
   DepthProducts out;
   MatchOptions options;
   options.iterations = settings.iterations;
+  options.refinement_radius = settings.refinement_radius;
   options.max_disparity = settings.max_disparity;
   options.time_budget_ms = match_budget_ms;
   ScaledMatch match = match_input_range(matcher, left, right, options, settings.input_scale);

@@ -28,6 +28,7 @@ std::string fixed(double v, int digits = 2) {
 void add_settings(diagnostic_updater::DiagnosticStatusWrapper& st, const FrameReport& f) {
   const FrameSettings& s = f.settings;
   st.add("iterations", s.iterations);
+  st.add("refinement radius (matched px)", s.refinement_radius);
   st.add("iterations used by backend", f.iterations_used);
   st.add("max_disparity", s.max_disparity);
   st.add("max_disparity used (input px)", fixed(f.max_disparity_used, 1));

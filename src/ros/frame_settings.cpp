@@ -29,6 +29,7 @@ FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std:
                                 const FrameSettings& previous) {
   FrameSettings s = requested;
   s.iterations = clamp_noted("iterations", s.iterations, kMinIterations, kMaxIterations, notes);
+  s.refinement_radius = clamp_noted("refinement_radius", s.refinement_radius, 0, kMaxRefinementRadius, notes);
   s.max_disparity = clamp_noted("max_disparity", s.max_disparity, kMinDisparityRange, kMaxDisparityRange, notes);
   // 0 asks for the automatic scale; anything else that is not a usable factor is brought into range.
   if (std::isnan(s.input_scale) || s.input_scale < 0.0) s.input_scale = kMinScale;

@@ -21,6 +21,7 @@ double ms_between(Clock::time_point a, Clock::time_point b) {
 FrameSettings from_config(const StereoDepthConfig& c) {
   FrameSettings s;
   s.iterations = c.iterations;
+  s.refinement_radius = c.refinement_radius;
   s.max_disparity = c.max_disparity;
   s.input_scale = c.input_scale;
   s.min_depth = c.min_depth;
@@ -34,6 +35,7 @@ FrameSettings from_config(const StereoDepthConfig& c) {
 
 void to_config(const FrameSettings& s, StereoDepthConfig* c) {
   c->iterations = s.iterations;
+  c->refinement_radius = s.refinement_radius;
   c->max_disparity = s.max_disparity;
   c->input_scale = s.input_scale;
   c->min_depth = s.min_depth;
@@ -162,6 +164,7 @@ double StereoDepthNode::warm_up() {
   const FrameSettings s = settings_snapshot();
   MatchOptions options;
   options.iterations = s.iterations;
+  options.refinement_radius = s.refinement_radius;
   options.max_disparity = s.max_disparity;
   const auto start = Clock::now();
   matcher_->match(left, right, options);

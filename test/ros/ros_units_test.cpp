@@ -244,6 +244,9 @@ TEST(FrameSettings, CfgRangesAreTheCoreRanges) {
   const auto lo = mlg_stereo::StereoDepthConfig::__getMin__(), hi = mlg_stereo::StereoDepthConfig::__getMax__();
   EXPECT_EQ(lo.iterations, kMinIterations);
   EXPECT_EQ(hi.iterations, kMaxIterations);
+  EXPECT_EQ(lo.refinement_radius, 0);
+  EXPECT_EQ(hi.refinement_radius, kMaxRefinementRadius);
+  EXPECT_EQ(mlg_stereo::StereoDepthConfig::__getDefault__().refinement_radius, kDefaultRefinementRadius);
   EXPECT_EQ(lo.max_disparity, kMinDisparityRange);
   EXPECT_EQ(hi.max_disparity, kMaxDisparityRange);
   EXPECT_EQ(lo.input_scale, 0.0);  // 0 = auto; explicit values are clamped to [kMinScale, kMaxScale]

@@ -9,6 +9,8 @@ constexpr int kMinIterations = 1, kMaxIterations = 64;
 // The network's own disparity range (RunSettings::max_disparity; train and bench --max-disp): a multiple of
 // kNetworkDisparityStep within these bounds.
 constexpr int kNetworkDisparityStep = 32, kMinNetworkDisparity = 32, kMaxNetworkDisparity = 768;
+// Half-width (matched px) of the band the mlg backend's estimate is refined in; 0 switches refinement off.
+constexpr int kMaxRefinementRadius = 16, kDefaultRefinementRadius = 6;
 // Search range in input-image pixels (node max_disparity, infer/eval --max-disp).
 constexpr int kMinDisparityRange = 16, kMaxDisparityRange = 3072;
 constexpr double kMinScale = 0.1, kMaxScale = 1.0;  // explicit matching scale; 0 means automatic

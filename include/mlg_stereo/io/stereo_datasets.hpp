@@ -39,6 +39,8 @@ struct StereoDatasetEntry {
   std::string nonocc;     // mask file (or KITTI disp_noc) that gives the non-occluded pixels, empty when absent
   double disparity_scale = 1.0;          // Middlebury 2001: stored value = disparity * scale
   double disparity_unknown_value = 0.0;  // Middlebury 2001: stored value meaning "unknown"
+  int published_range = 0;  // MiddEval3: `ndisp` of the scene's calib.txt, 0 when not published (ETH3D's
+                            // calib.txt gives the image width there, so it is not read)
 };
 
 struct StereoDatasetSample {
@@ -55,5 +57,12 @@ std::vector<StereoDatasetEntry> list_stereo_dataset(StereoDatasetKind kind, cons
 
 // Throws std::runtime_error naming the file that is missing or malformed.
 StereoDatasetSample read_stereo_sample(const StereoDatasetEntry& entry);
+
+// The disparity range (input px) that evaluation gives every backend on a pair when none is asked for, as
+// the benchmarks' own scripts do: the scene's published ndisp (MiddEval3 calib.txt) where there is one, else the
+// kind's default: Middlebury 2001 32 (quarter-size scenes, true disparities up to 20 px), KITTI 2012/2015 and
+// Scene Flow 192 (the learned-stereo protocol), every other kind width / 8. Rounded up to a multiple of 16,
+// at least 16, and never more than the image allows: at most the largest multiple of 16 below its width.
+int evaluation_disparity_range(const StereoDatasetEntry& entry, int image_width);
 
 }  // namespace mlg_stereo

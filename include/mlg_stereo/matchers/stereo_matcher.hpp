@@ -9,6 +9,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "mlg_stereo/common/setting_ranges.hpp"
+
 namespace mlg_stereo {
 
 // Per-call settings. Changing them never reloads weights.
@@ -18,6 +20,9 @@ struct MatchOptions {
   // Iterative backends: stop refining when the next iteration would end after this many ms from the start
   // of match() (at least one iteration runs); 0 = no budget. iterations_used says how many ran.
   double time_budget_ms = 0;
+  // mlg: half-width (matched px) of the band around the network's estimate that semi-global matching searches
+  // at the matched resolution for a precise, sub-pixel disparity (matchers/guided_refinement.hpp); 0 = off.
+  int refinement_radius = ranges::kDefaultRefinementRadius;
 };
 
 struct MatchResult {

@@ -5,11 +5,14 @@
 #include <string>
 #include <vector>
 
+#include "mlg_stereo/common/setting_ranges.hpp"
+
 namespace mlg_stereo {
 namespace ros1 {
 
 struct FrameSettings {
   int iterations = 32;                // refinement iterations of iterative matchers, 1..64
+  int refinement_radius = ranges::kDefaultRefinementRadius;          // mlg: band of the full-resolution refinement, matched px, 0..16, 0 = off
   int max_disparity = 256;            // search range in input-image pixels, [16, 3072]
   double input_scale = 0.0;           // resize before matching, [0.1, 1], or 0 = automatic (kAutomaticScale)
   double min_depth = 0.0;             // metres

@@ -131,7 +131,7 @@ TEST_F(ToolCli, ScenesEvaluateWithTruthAndSequencesWithout) {
   const auto scenes = file("scenes");
   auto r = run_cli("scenes --out " + scenes + " --count 2 --size 160x96 --max-disp 24 --seed 5");
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* f : {"im0.png", "im1.png", "disp0GT.pfm", "mask0nocc.png"})
+  for (const char* f : {"im0.png", "im1.png", "disp0GT.pfm", "mask0nocc.png", "calib.txt"})
     EXPECT_TRUE(fs::exists(scenes + "/scene_001/" + f)) << f;
   r = run_cli("eval --dataset middeval3 --root " + scenes + " --backend sgbm --max-disp 32 --out " + file("ev"));
   ASSERT_EQ(r.code, 0) << r.output;
@@ -150,6 +150,39 @@ TEST_F(ToolCli, ScenesEvaluateWithTruthAndSequencesWithout) {
   EXPECT_LT(pair.at("photometric_error").as_number(), 20.0);
   EXPECT_GT(pair.at("lr_consistency").as_number(), 30.0);
   EXPECT_EQ(run_cli("scenes --out " + scenes + " --textures " + file("nowhere")).code, 2);  // needs --realistic
+}
+
+// Without --max-disp each pair gets its own range (the scenes' calib.txt ndisp, rounded up to 16); the pixels
+// SGBM answers and the filled-SGBM baseline are scored beside the usual sets, and agree with the holes count.
+TEST_F(ToolCli, EvalGivesEachPairItsRangeAndScoresWhereSgbmAnswers) {
+  const auto scenes = file("scenes");
+  ASSERT_EQ(run_cli("scenes --out " + scenes + " --count 2 --size 160x96 --max-disp 24 --seed 5").code, 0);
+  std::ofstream(scenes + "/scene_001/calib.txt") << "ndisp=40\n";
+  const auto r = run_cli("eval --dataset middeval3 --root " + scenes + " --backend sgbm --out " + file("ev"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("## Pixels SGBM answers"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("| scene_001 | sgbm | 48 |"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("sgbm+sgbm"), std::string::npos) << "no network column, so no network-filled baseline";
+  const auto j = mlg_stereo::load_json_file(file("ev") + "/results.json");
+  EXPECT_EQ(j.at("given_range").as_number(), 0);
+  const auto& sgbm = j.at("backends").at("sgbm").at("pairs").as_array();
+  const auto& filled = j.at("backends").at("sgbm filled").at("pairs").as_array();
+  ASSERT_EQ(sgbm.size(), 2u);
+  EXPECT_EQ(sgbm[0].at("range").as_number(), 32);  // ndisp 24
+  EXPECT_EQ(sgbm[1].at("range").as_number(), 48);  // ndisp 40
+  for (size_t i = 0; i < 2; ++i) {
+    const auto &all = sgbm[i].at("all"), &answers = sgbm[i].at("sgbm_answers");
+    EXPECT_DOUBLE_EQ(answers.at("density").as_number(), 1.0);
+    // Holes are errors: bad-2 over all pixels = (bad answered pixels + every hole) / all pixels.
+    const double n_all = all.at("evaluated_pixels").as_number(), n_answers = answers.at("evaluated_pixels").as_number();
+    EXPECT_LT(n_answers, n_all) << "SGBM leaves its left band empty";
+    EXPECT_NEAR(all.at("bad_2").as_number() * n_all,
+                answers.at("bad_2").as_number() * n_answers + 100.0 * (n_all - n_answers), 1e-6 * n_all);
+    // Filling changes only the holes: where SGBM answers, the baseline is SGBM.
+    EXPECT_DOUBLE_EQ(filled[i].at("all").at("density").as_number(), 1.0);
+    EXPECT_DOUBLE_EQ(filled[i].at("sgbm_answers").at("epe").as_number(), answers.at("epe").as_number());
+    EXPECT_DOUBLE_EQ(filled[i].at("sgbm_answers").at("bad_2").as_number(), answers.at("bad_2").as_number());
+  }
 }
 
 TEST_F(ToolCli, EvalRunsBackendsSideBySideAndRejectsBadValues) {

@@ -159,6 +159,44 @@ TEST(StereoDatasets, Kitti2015SyntheticTree) {
   EXPECT_THROW(list_stereo_dataset(StereoDatasetKind::Kitti2012, dir.path().string()), std::runtime_error);
 }
 
+// Evaluation ranges: a scene's published ndisp wins, else the kind's default; multiples of 16 below the width.
+TEST(StereoDatasets, EvaluationRangeFromCalibOrTheKindsDefault) {
+  ScratchDir dir;
+  const cv::Mat image(40, 300, CV_8UC1, cv::Scalar(7));
+  for (const char* scene : {"a", "b", "c"}) {
+    fs::create_directories(dir.path() / scene);
+    write_image((dir.path() / scene / "im0.png").string(), image);
+    write_image((dir.path() / scene / "im1.png").string(), image);
+  }
+  test::write_file((dir.path() / "a" / "calib.txt").string(), "cam0=[1 0 0; 0 1 0; 0 0 1]\nndisp=70\nisint=0\n");
+  test::write_file((dir.path() / "c" / "calib.txt").string(), "ndisp=abc\n");
+  EXPECT_NE(test::error_of([&] { list_stereo_dataset(StereoDatasetKind::MiddEval3, dir.path().string()); })
+                .find("c/calib.txt: ndisp is not a positive number"),
+            std::string::npos);
+  fs::remove(dir.path() / "c" / "calib.txt");
+  const auto entries = list_stereo_dataset(StereoDatasetKind::MiddEval3, dir.path().string());
+  ASSERT_EQ(entries.size(), 3u);
+  EXPECT_EQ(entries[0].published_range, 70);
+  EXPECT_EQ(evaluation_disparity_range(entries[0], 300), 80);  // 70 rounded up to 16
+  EXPECT_EQ(entries[1].published_range, 0);
+  EXPECT_EQ(evaluation_disparity_range(entries[1], 300), 48);  // 300 / 8 = 37 -> 48
+  EXPECT_EQ(evaluation_disparity_range(entries[0], 60), 48);   // below the width: (60 - 1) / 16 * 16
+  // ETH3D writes ndisp = the image width into its calib.txt: not a range, so not read.
+  const auto eth3d = list_stereo_dataset(StereoDatasetKind::Eth3dTwoView, dir.path().string());
+  EXPECT_EQ(eth3d[0].published_range, 0);
+  EXPECT_EQ(evaluation_disparity_range(eth3d[0], 300), 48);
+  StereoDatasetEntry e;
+  e.kind = StereoDatasetKind::Middlebury2001;
+  EXPECT_EQ(evaluation_disparity_range(e, 434), 32);
+  e.kind = StereoDatasetKind::Kitti2015;
+  EXPECT_EQ(evaluation_disparity_range(e, 1242), 192);
+  e.kind = StereoDatasetKind::SceneFlow;
+  EXPECT_EQ(evaluation_disparity_range(e, 960), 192);
+  e.kind = StereoDatasetKind::Sequence;
+  EXPECT_EQ(evaluation_disparity_range(e, 1344), 176);  // 168 -> 176
+  EXPECT_EQ(evaluation_disparity_range(e, 20), 16);     // never below 16
+}
+
 TEST(StereoDatasets, ErrorsNameTheFile) {
   ScratchDir dir;
   const std::string missing = dir.file("nowhere");

@@ -6,7 +6,7 @@
 #include <string>
 
 #include "mlg_stereo/model/model_file.hpp"
-#include "mlg_stereo/training/metrics.hpp"
+#include "mlg_stereo/evaluation/metrics.hpp"
 #include "mlg_stereo/training/scene_generator.hpp"
 
 namespace mlg_stereo {

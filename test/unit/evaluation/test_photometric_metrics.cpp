@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
-#include "mlg_stereo/training/photometric_metrics.hpp"
+#include "mlg_stereo/evaluation/photometric_metrics.hpp"
 
 namespace mlg_stereo {
 namespace {

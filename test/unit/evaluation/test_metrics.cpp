@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
-#include "mlg_stereo/training/metrics.hpp"
+#include "mlg_stereo/evaluation/metrics.hpp"
 
 namespace mlg_stereo {
 namespace {

@@ -1,9 +1,11 @@
-#include "mlg_stereo/training/photometric_metrics.hpp"
+#include "mlg_stereo/evaluation/photometric_metrics.hpp"
 
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
+
+#include "mlg_stereo/evaluation/hole_filling.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -16,31 +18,9 @@ torch::Tensor plane(const torch::Tensor& t, const char* what) {
 }  // namespace
 
 torch::Tensor fill_holes_with_background(const torch::Tensor& disparity) {
-  auto in = plane(disparity, "disparity");
-  auto out = in.clone();
-  const int64_t h = in.size(0), w = in.size(1);
-  const float* src = in.data_ptr<float>();
-  float* dst = out.data_ptr<float>();
-  for (int64_t y = 0; y < h; ++y) {
-    const float* row = src + y * w;
-    float* filled = dst + y * w;
-    float left = std::numeric_limits<float>::quiet_NaN();
-    for (int64_t x = 0; x < w; ++x) {  // nearest estimate to the left, then to the right
-      if (std::isfinite(row[x])) {
-        left = row[x];
-      } else {
-        filled[x] = left;
-      }
-    }
-    float right = std::numeric_limits<float>::quiet_NaN();
-    for (int64_t x = w - 1; x >= 0; --x) {
-      if (std::isfinite(row[x])) {
-        right = row[x];
-      } else if (std::isfinite(right) && !(filled[x] <= right)) {
-        filled[x] = right;  // the smaller of the two, or the only one
-      }
-    }
-  }
+  auto out = plane(disparity, "disparity").clone();
+  fill_holes_from_background(out.data_ptr<float>(), static_cast<int>(out.size(1)), static_cast<int>(out.size(0)),
+                             /*extrapolate_columns=*/false);
   return out;
 }
 

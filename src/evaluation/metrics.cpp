@@ -1,4 +1,4 @@
-#include "mlg_stereo/training/metrics.hpp"
+#include "mlg_stereo/evaluation/metrics.hpp"
 
 #include <cmath>
 #include <limits>
