@@ -21,7 +21,7 @@
   <arg name="model" default=""/>
   <arg name="device" default="cpu"/>
   <arg name="input_scale" default="0.0"/>              <!-- 0 = auto: the range fits the model's trained one -->
-  <arg name="max_disparity" default="288"/>            <!-- input pixels: Aloe's disparities reach 270 -->
+  <arg name="max_disparity" default="256"/>            <!-- input pixels: Aloe's ground truth reaches 211 px -->
   <arg name="rviz" default="false"/>
   <arg name="snapshot" default=""/>                    <!-- a folder: store one frame there and end the launch -->
 

@@ -14,14 +14,15 @@
 #              - the Middlebury 2006 Aloe pair from Debian's opencv-doc at full and at half size,
 #              - without ground truth: ETH3D two-view (27), MiddEval3 quarter size (12).
 #              None of them comes from a camera, place or sequence that training saw.
-# Usage: bash scripts/eval_real.sh [OUT_DIR] [selection|test|all] [-- extra eval options, e.g. --model FILE]
+# Usage: bash scripts/eval_real.sh [OUT_DIR] [selection|test|all|summary] [-- extra eval options, e.g. --model FILE]
+# (summary: only rebuild OUT_DIR/summary.md from the runs already there)
 # Needs a build (scripts/build.sh), python3-opencv and opencv-doc (scripts/install_deps.sh), ../shared/data.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-out/eval_real}"
 shift || true
 GROUP=all
-case "${1:-}" in selection|test|all) GROUP=$1; shift ;; esac
+case "${1:-}" in selection|test|all|summary) GROUP=$1; shift ;; esac
 [ "${1:-}" = "--" ] && shift
 EXTRA=("$@")
 MLG=build/devel/lib/mlg_stereo/mlg_stereo
@@ -56,7 +57,7 @@ write(dst + '/aloe_half/aloe', half(left), half(right),
 PY
 TEXTURES=()
 [ -d "${MLG_TEXTURES:-$HOME/.cache/mlg_stereo/textures}" ] && TEXTURES=(--textures "${MLG_TEXTURES:-$HOME/.cache/mlg_stereo/textures}")
-[ "$GROUP" = test ] || "$MLG" scenes --out "$OUT/data/generated" --count 8 --size 640x320 --max-disp 192 --realistic \
+[ "$GROUP" = test ] || [ "$GROUP" = summary ] || "$MLG" scenes --out "$OUT/data/generated" --count 8 --size 640x320 --max-disp 192 --realistic \
   "${TEXTURES[@]}" --seed 900001 >/dev/null
 
 run() {  # group name dataset root [eval options]
