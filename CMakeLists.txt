@@ -72,7 +72,12 @@ if(OpenCV_FOUND)
   # Everything a user of the library needs: images in, disparity/depth/points out, all backends.
   mlg_library(mlg_stereo_core SOURCES ${CORE_SOURCES} LIBS mlg_stereo_network ${OpenCV_LIBS})
   target_include_directories(mlg_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-  set(MLG_CLI_LIB mlg_stereo_core mlg_stereo_training)
+  # Training data read from disk (datasets as sample sources, photo texture folders): OpenCV and the
+  # trainer's types, so above both; the command line links it, the nodelet does not.
+  file(GLOB_RECURSE DATA_SOURCES CONFIGURE_DEPENDS src/data/*.cpp)
+  mlg_library(mlg_stereo_data SOURCES ${DATA_SOURCES} LIBS mlg_stereo_core mlg_stereo_training
+    PCH_FROM mlg_stereo_core)
+  set(MLG_CLI_LIB mlg_stereo_data mlg_stereo_core mlg_stereo_training)
   target_compile_definitions(mlg_stereo_core PUBLIC MLG_STEREO_HAVE_OPENCV=1)
 else()
   message(STATUS "OpenCV not found: building the network and its tools without image I/O, SGBM and infer")

@@ -53,7 +53,11 @@ endif()
 if(OpenCV_FOUND)
   file(GLOB CORE_TESTS CONFIGURE_DEPENDS test/unit/core/*.cpp)
   if(CORE_TESTS)
-    mlg_test(test_core SOURCES ${CORE_TESTS} LIBS mlg_stereo_core mlg_stereo_training)
+    mlg_test(test_core SOURCES ${CORE_TESTS} LIBS mlg_stereo_data mlg_stereo_core mlg_stereo_training)
+    # The layers: the library the nodelet links holds no training code (the data loaders live in
+    # mlg_stereo_data, above it).
+    add_test(NAME core_library_holds_no_training_code COMMAND bash -c
+      "ar t '$<TARGET_FILE:mlg_stereo_core>' | grep -E '(dataset_samples|texture_bank|trainer|scene_generator)' && exit 1 || exit 0")
   endif()
 endif()
 file(GLOB CLI_TESTS CONFIGURE_DEPENDS test/unit/cli/*.cpp)
@@ -107,3 +111,16 @@ add_test(NAME version_check_detects_a_mismatch
 
 # scripts/check_debian.sh takes the Debian mirror from the host's apt sources (made-up ones here).
 add_test(NAME check_debian_mirror COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test/scripts/check_debian_mirror_test.sh)
+
+# demo_launch's accuracy check (test/ros/depth_accuracy.py) on stand-in backend outputs built from Aloe's ground
+# truth: the ground truth passes, a constant or shifted disparity fails. Python and numpy only, no ROS; it
+# needs opencv-doc's aloeGT.png (and python3-opencv to read it: exit status 77, a skip, without).
+set(MLG_ALOE_GT /usr/share/doc/opencv-doc/examples/data/aloeGT.png)
+if(EXISTS ${MLG_ALOE_GT})
+  get_filename_component(MLG_ALOE_DATA ${MLG_ALOE_GT} DIRECTORY)
+  add_test(NAME demo_accuracy_check
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test/ros/depth_accuracy_test.py ${MLG_ALOE_DATA})
+  set_tests_properties(demo_accuracy_check PROPERTIES SKIP_RETURN_CODE 77)
+else()
+  message(STATUS "test demo_accuracy_check skipped: ${MLG_ALOE_GT} is absent (apt-get install opencv-doc)")
+endif()

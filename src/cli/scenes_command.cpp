@@ -14,7 +14,7 @@
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/pfm.hpp"
-#include "mlg_stereo/io/texture_bank_loader.hpp"
+#include "mlg_stereo/data/texture_bank_loader.hpp"
 #include "mlg_stereo/training/scene_generator.hpp"
 
 namespace mlg_stereo {

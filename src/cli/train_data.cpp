@@ -7,8 +7,8 @@
 
 #include "mlg_stereo/training/scene_generator.hpp"
 #ifdef MLG_STEREO_HAVE_OPENCV
-#include "mlg_stereo/io/dataset_samples.hpp"
-#include "mlg_stereo/io/texture_bank_loader.hpp"
+#include "mlg_stereo/data/dataset_samples.hpp"
+#include "mlg_stereo/data/texture_bank_loader.hpp"
 #endif
 
 namespace mlg_stereo::train_cli {

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """demo.launch end to end on a real pair: depth of the Aloe pair against its ground truth; depth_snapshot's files."""
 import os
+import sys
 import unittest
 
 import cv2
@@ -9,11 +10,12 @@ import rospy
 import rostest
 from sensor_msgs.msg import Image
 
+import depth_accuracy as accuracy
 import stereo_test_utils as u
 
 MODEL = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'models', 'mlg_stereo_default.safetensors')
 # demo.launch's calibration of the full-size Middlebury 2006 pair: Z = f B / (d_gt + 270).
-FX, BASELINE, DOFFS = 3740.0, 0.160, 270.0
+FX, BASELINE, DOFFS = accuracy.FX, accuracy.BASELINE, accuracy.DOFFS
 
 
 def read_pfm(path):
@@ -57,15 +59,13 @@ class DemoLaunch(unittest.TestCase):
         z = self.first_depth()
         gt = cv2.imread(os.path.join(self.data, 'aloeGT.png'), cv2.IMREAD_UNCHANGED).astype(np.float64)
         self.assertEqual(z.shape, gt.shape, 'depth must come at the input resolution')
-        known = gt > 0
-        z_true = FX * BASELINE / (gt[known] + DOFFS)
-        z_node = z[known]
-        valid = np.isfinite(z_node)
-        self.assertGreater(valid.mean(), 0.85, 'too few pixels with depth')
-        rel = np.abs(z_node[valid] - z_true[valid]) / z_true[valid]
-        # A missed input_scale (disparity not doubled) is ~10 % off; a missed cx offset is 5x off.
-        self.assertLess(np.median(rel), 0.02)
-        self.assertGreater((rel < 0.05).mean(), 0.8)
+        # Thresholds and the figures that justify them: depth_accuracy.py; depth_accuracy_test.py shows that a
+        # constant or shifted disparity fails them (a missed input_scale or cx offset fails them by far).
+        figures = accuracy.score(z, gt, FX, BASELINE, DOFFS)
+        line = accuracy.describe(figures)
+        sys.stderr.write('demo_launch accuracy on Aloe: %s\n' % line)
+        rospy.loginfo('accuracy on Aloe: %s', line)
+        self.assertEqual(accuracy.failures(figures), [], line)
 
     def test_snapshot_files_hold_the_published_frame(self):
         names = ['disparity.pfm', 'disparity_color.png', 'depth.pfm', 'cloud.ply']

@@ -1,5 +1,5 @@
 // Photographs used as surface textures by the scene generator. libtorch only: the images are loaded
-// elsewhere (io/texture_bank_loader.hpp reads a folder with OpenCV) and handed over as tensors.
+// elsewhere (data/texture_bank_loader.hpp reads a folder with OpenCV) and handed over as tensors.
 #pragma once
 
 #include <string>

@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "mlg_stereo/io/dataset_samples.hpp"
+#include "mlg_stereo/data/dataset_samples.hpp"
 #include "mlg_stereo/io/disparity_png.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/stereo_datasets.hpp"

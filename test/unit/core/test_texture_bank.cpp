@@ -5,7 +5,7 @@
 #include <opencv2/core.hpp>
 
 #include "mlg_stereo/io/image_io.hpp"
-#include "mlg_stereo/io/texture_bank_loader.hpp"
+#include "mlg_stereo/data/texture_bank_loader.hpp"
 #include "synthetic_pairs.hpp"
 
 namespace mlg_stereo {

@@ -1,4 +1,4 @@
-#include "mlg_stereo/io/dataset_samples.hpp"
+#include "mlg_stereo/data/dataset_samples.hpp"
 
 #include <algorithm>
 #include <numeric>

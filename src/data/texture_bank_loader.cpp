@@ -1,4 +1,4 @@
-#include "mlg_stereo/io/texture_bank_loader.hpp"
+#include "mlg_stereo/data/texture_bank_loader.hpp"
 
 #include <algorithm>
 #include <filesystem>
