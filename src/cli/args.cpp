@@ -1,9 +1,11 @@
 #include "mlg_stereo/cli/args.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <sstream>
 
+#include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/setting_ranges.hpp"
 
 namespace mlg_stereo {
@@ -109,6 +111,25 @@ std::string ArgParser::help() const {
     s << head << o.help << '\n';
   }
   return s.str();
+}
+
+std::string device_value(const ParsedArgs& a) {
+  const std::string d = a.value("device", "cpu");
+  if (!is_device_name(d)) throw ValueError("--device: unknown value '" + d + "' (allowed: " + device_names_text() + ")");
+  return d;
+}
+
+std::string precision_value_of(const std::string& p, const std::string& device) {
+  const auto& names = precision_names();
+  if (std::find(names.begin(), names.end(), p) == names.end()) {
+    throw ValueError("--precision: unknown value '" + p + "' (allowed: " + precision_names_text() + ")");
+  }
+  if (p != "fp32" && device == "cpu") throw ValueError("--precision " + p + " needs --device cuda (the CPU runs fp32)");
+  return p;
+}
+
+std::string precision_value(const ParsedArgs& a, const std::string& device) {
+  return precision_value_of(a.value("precision", "fp32"), device);
 }
 
 std::string range_text(int lo, int hi) { return std::to_string(lo) + ".." + std::to_string(hi); }

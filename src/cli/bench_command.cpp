@@ -97,8 +97,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   BenchSettings s;
   s.config = a.value("config", "tiny");
   s.model = a.value("model");
-  s.device = a.value("device", "cpu");
-  if (!is_device_name(s.device)) throw ValueError("--device: unknown value '" + s.device + "' (allowed: cpu, cuda, cuda:N)");
+  s.device = cli::device_value(a);
   s.left = a.value("left");
   s.right = a.value("right");
   s.json = a.value("json");
@@ -123,12 +122,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   if (iters.empty()) iters = {8};
   auto precisions = a.values("precision");
   if (precisions.empty()) precisions = {"fp32"};
-  for (const auto& p : precisions) {
-    if (std::find(precision_names().begin(), precision_names().end(), p) == precision_names().end()) {
-      throw ValueError("--precision: unknown value '" + p + "' (allowed: fp32, fp16, bf16)");
-    }
-    if (p != "fp32" && s.device == "cpu") throw ValueError("--precision " + p + " needs --device cuda");
-  }
+  for (const auto& p : precisions) cli::precision_value_of(p, s.device);
   for (const auto& size : sizes) {
     const auto [w, h] = cli::parse_size("size", size, 64, 8192);
     for (const auto n : iters) {

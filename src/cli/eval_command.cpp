@@ -113,11 +113,8 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
   s.spec.model = a.value("model");
   s.spec.config = a.value("config");
-  s.spec.device = a.value("device", "cpu");
-  if (!is_device_name(s.spec.device)) {
-    throw ValueError("--device: unknown value '" + s.spec.device + "' (allowed: cpu, cuda, cuda:N)");
-  }
-  s.spec.precision = a.value("precision", "fp32");
+  s.spec.device = cli::device_value(a);
+  s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
   s.options.refinement_radius =

@@ -86,12 +86,6 @@ std::string one_of(const cli::ParsedArgs& a, const std::string& name, const std:
   throw ValueError("--" + name + ": unknown value '" + v + "' (allowed: " + list + ")");
 }
 
-std::string device_value(const cli::ParsedArgs& a) {
-  const std::string d = a.value("device", "cpu");
-  if (is_device_name(d)) return d;
-  throw ValueError("--device: unknown value '" + d + "' (allowed: cpu, cuda, cuda:N)");
-}
-
 double positive(const cli::ParsedArgs& a, const std::string& name) {
   const double v = a.double_value(name, 0.0);
   if (!(v > 0)) throw ValueError("--" + name + " must be > 0, got " + a.value(name));
@@ -136,8 +130,8 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.right = a.value("right");
   s.out_dir = a.value("out");
   s.spec.backend = one_of(a, "backend", "mlg", matcher_backends());
-  s.spec.device = device_value(a);
-  s.spec.precision = one_of(a, "precision", "fp32", precision_names());
+  s.spec.device = cli::device_value(a);
+  s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
   s.options.refinement_radius =

@@ -95,8 +95,8 @@ TrainerOptions options_from_args(const cli::ParsedArgs& a) {
   o.freeze_batchnorm = !a.flag("no-freeze-bn");
   o.trainable_backbone_blocks = a.int_value("backbone-blocks", -1, -1, 1000);
   if (a.flag("no-augment")) o.augmentation.spatial = o.augmentation.colour = false, o.augmentation.eraser_probability = 0;
-  o.device = a.value("device", "cpu");
-  o.precision = a.value("precision", "fp32");
+  o.device = cli::device_value(a);
+  o.precision = cli::precision_value(a, o.device);
   o.seed = static_cast<uint64_t>(a.int_value("seed", 0, 0, 2147483647));
   o.datasets = a.values("dataset");
   o.scene_realistic = a.flag("realistic-scenes");

@@ -9,6 +9,14 @@ const std::vector<std::string>& precision_names() {
   return names;
 }
 
+std::string precision_names_text() {
+  std::string text;
+  for (const auto& name : precision_names()) text += (text.empty() ? "" : ", ") + name;
+  return text;
+}
+
+std::string device_names_text() { return "cpu, cuda, cuda:N"; }
+
 bool is_device_name(const std::string& name) {
   return name == "cpu" || name == "cuda" ||
          (name.rfind("cuda:", 0) == 0 && name.size() > 5 && name.find_first_not_of("0123456789", 5) == std::string::npos);

@@ -65,6 +65,13 @@ class ArgParser {
   std::vector<OptionSpec> options_;
 };
 
+// The compute options every command takes, checked alike (names from common/compute_options.hpp):
+// --device (default cpu), --precision (default fp32; fp16/bf16 only with a CUDA device). ValueError names
+// the option and lists what it accepts. `value` is one of several --precision values (bench).
+std::string device_value(const ParsedArgs& args);
+std::string precision_value(const ParsedArgs& args, const std::string& device);
+std::string precision_value_of(const std::string& value, const std::string& device);
+
 // "LO..HI", as help strings and messages write a range (of common/setting_ranges.hpp).
 std::string range_text(int lo, int hi);
 

@@ -11,6 +11,9 @@ namespace mlg_stereo {
 
 // "fp32", "fp16", "bf16", in that order.
 const std::vector<std::string>& precision_names();
+// For messages and help: "fp32, fp16, bf16" and "cpu, cuda, cuda:N".
+std::string precision_names_text();
+std::string device_names_text();
 
 // Spelling only (cpu, cuda or cuda:N), for argument checks before anything is loaded.
 bool is_device_name(const std::string& name);

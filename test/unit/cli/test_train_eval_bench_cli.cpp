@@ -208,6 +208,26 @@ TEST_F(ToolCli, EvalRunsBackendsSideBySideAndRejectsBadValues) {
 
 #endif  // MLG_STEREO_HAVE_OPENCV
 
+// Every command checks --device and --precision alike, with one message naming the option and the values.
+TEST_F(ToolCli, ComputeOptionsAreCheckedAlikeByEveryCommand) {
+  std::vector<std::string> commands = {"bench --config tiny --size 64x64 --runs 1", "train --output " + file("t")};
+#ifdef MLG_STEREO_HAVE_OPENCV
+  commands.push_back("eval --dataset middeval3 --root " + file("nowhere"));
+  commands.push_back("infer --left a.png --right b.png --out " + file("i"));
+#endif
+  for (const auto& command : commands) {
+    auto r = run_cli(command + " --precision fp8");
+    EXPECT_EQ(r.code, 1) << command << "\n" << r.output;
+    EXPECT_NE(r.output.find("--precision: unknown value 'fp8' (allowed: fp32, fp16, bf16)"), std::string::npos)
+        << command << "\n" << r.output;
+    r = run_cli(command + " --precision bf16");
+    EXPECT_NE(r.output.find("--precision bf16 needs --device cuda"), std::string::npos) << command << "\n" << r.output;
+    r = run_cli(command + " --device gpu0");
+    EXPECT_NE(r.output.find("--device: unknown value 'gpu0' (allowed: cpu, cuda, cuda:N)"), std::string::npos)
+        << command << "\n" << r.output;
+  }
+}
+
 TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
   const auto json = file("bench.json");
   const auto r = run_cli("bench --config tiny --size 128x96 --iters 1 --iters 2 --runs 1 --threads 2 --json " + json);
