@@ -46,7 +46,7 @@ const cli::ArgParser& parser() {
       {"size", "WxH", "input size (repeatable; default 640x480)", true},
       {"iters", "N", "iteration count, " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
                          " (repeatable; default 8)", true},
-      {"refine", "R", "the mlg backend's refinement band, matched px, 0.." + std::to_string(ranges::kMaxRefinementRadius) +
+      {"refine", "R", "the mlg backend's refinement band, matched px, " + cli::range_text(0, ranges::kMaxRefinementRadius) +
                           ", 0 = off (default " + std::to_string(ranges::kDefaultRefinementRadius) +
                           "; timed as the stage 'refinement'; builds without OpenCV have none)"},
       {"max-disp", "D", "network disparity range, " + cli::network_disparity_help() + " (default 192)"},

@@ -44,11 +44,14 @@ const cli::ArgParser& parser() {
       {"model", "FILE", "mlg weights (default: the shipped model), or a comma-separated list: one mlg column per "
                         "file, named mlg:<file stem>; torchscript: the .pt file"},
       {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
-      {"iters", "N", "refinement iterations, 1..64 (default 32)"},
+      {"iters", "N", "refinement iterations, " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
+                         " (default 32)"},
       {"refine", "R", "mlg: half-width (matched px) of the band around the network's estimate that semi-global "
-                      "matching refines it in, 0 = off, 0.." + std::to_string(ranges::kMaxRefinementRadius) +
+                      "matching refines it in, 0 = off, " + cli::range_text(0, ranges::kMaxRefinementRadius) +
                       " (default " + std::to_string(ranges::kDefaultRefinementRadius) + ")"},
-      {"max-disp", "D", "disparity range in input-image pixels, 16..3072, for every pair and backend (default: "
+      {"max-disp", "D", "disparity range in input-image pixels, " +
+                            cli::range_text(ranges::kMinDisparityRange, ranges::kMaxDisparityRange) +
+                            ", for every pair and backend (default: "
                         "each pair's own, see below)"},
       {"scale", "S", "match at S times the input size, or auto (default): the range fits the model's trained one"},
       {"pairs", "LIST", "comma-separated pair names to evaluate (default: all)"},

@@ -47,11 +47,13 @@ const cli::ArgParser& parser() {
       {"backend", "NAME", "mlg (default) | sgbm | torchscript"},
       {"model", "FILE", "weights: .safetensors (mlg) or TorchScript .pt (torchscript)"},
       {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
-      {"iters", "N", "refinement iterations, 1..64 (default 32; iterative backends)"},
+      {"iters", "N", "refinement iterations, " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
+                         " (default 32; iterative backends)"},
       {"refine", "R", "mlg: half-width (matched px) of the band around the network's estimate that semi-global "
-                      "matching refines it in, 0 = off, 0.." + std::to_string(ranges::kMaxRefinementRadius) +
+                      "matching refines it in, 0 = off, " + cli::range_text(0, ranges::kMaxRefinementRadius) +
                       " (default " + std::to_string(ranges::kDefaultRefinementRadius) + ")"},
-      {"max-disp", "D", "disparity search range in input-image pixels, 16..3072 (default 256)"},
+      {"max-disp", "D", "disparity search range in input-image pixels, " +
+                            cli::range_text(ranges::kMinDisparityRange, ranges::kMaxDisparityRange) + " (default 256)"},
       {"scale", "S", "match at S times the input size, 0 < S <= 1, or auto: the largest scale at which the "
                      "range fits what the model was trained for; outputs stay at input size (default auto)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
