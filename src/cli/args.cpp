@@ -132,6 +132,27 @@ std::string precision_value(const ParsedArgs& a, const std::string& device) {
   return precision_value_of(a.value("precision", "fp32"), device);
 }
 
+OptionSpec iterations_option() {
+  return {"iters", "N",
+          "refinement iterations of iterative backends (mlg), " + range_text(ranges::kMinIterations, ranges::kMaxIterations) +
+              " (default 32)"};
+}
+
+OptionSpec refinement_option() {
+  return {"refine", "R",
+          "mlg: half-width (matched px) of the band around the network's estimate that semi-global matching "
+          "refines it in, 0 = off, " + range_text(0, ranges::kMaxRefinementRadius) + " (default " +
+              std::to_string(ranges::kDefaultRefinementRadius) + ")"};
+}
+
+int iterations_value(const ParsedArgs& a) {
+  return a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
+}
+
+int refinement_value(const ParsedArgs& a) {
+  return a.int_value("refine", ranges::kDefaultRefinementRadius, 0, ranges::kMaxRefinementRadius);
+}
+
 std::string range_text(int lo, int hi) { return std::to_string(lo) + ".." + std::to_string(hi); }
 
 int network_disparity_value(const ParsedArgs& a, const std::string& option, int fallback) {

@@ -103,7 +103,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   s.json = a.value("json");
   s.max_disparity = cli::network_disparity_value(a, "max-disp", 192);
   s.runs = a.int_value("runs", 3, 1, 1000);
-  s.refinement_radius = a.int_value("refine", ranges::kDefaultRefinementRadius, 0, ranges::kMaxRefinementRadius);
+  s.refinement_radius = cli::refinement_value(a);
   s.threads = a.int_value("threads", 0, 0, 1024);
   s.sgbm = !a.flag("no-sgbm");
   auto sizes = a.values("size");

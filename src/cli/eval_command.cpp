@@ -44,11 +44,8 @@ const cli::ArgParser& parser() {
       {"model", "FILE", "mlg weights (default: the shipped model), or a comma-separated list: one mlg column per "
                         "file, named mlg:<file stem>; torchscript: the .pt file"},
       {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
-      {"iters", "N", "refinement iterations, " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
-                         " (default 32)"},
-      {"refine", "R", "mlg: half-width (matched px) of the band around the network's estimate that semi-global "
-                      "matching refines it in, 0 = off, " + cli::range_text(0, ranges::kMaxRefinementRadius) +
-                      " (default " + std::to_string(ranges::kDefaultRefinementRadius) + ")"},
+      cli::iterations_option(),
+      cli::refinement_option(),
       {"max-disp", "D", "disparity range in input-image pixels, " +
                             cli::range_text(ranges::kMinDisparityRange, ranges::kMaxDisparityRange) +
                             ", for every pair and backend (default: "
@@ -119,9 +116,8 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.device = cli::device_value(a);
   s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
-  s.options.iterations = a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
-  s.options.refinement_radius =
-      a.int_value("refine", ranges::kDefaultRefinementRadius, 0, ranges::kMaxRefinementRadius);
+  s.options.iterations = cli::iterations_value(a);
+  s.options.refinement_radius = cli::refinement_value(a);
   s.range_given = a.has("max-disp");
   s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");

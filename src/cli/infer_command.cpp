@@ -47,11 +47,8 @@ const cli::ArgParser& parser() {
       {"backend", "NAME", "mlg (default) | sgbm | torchscript"},
       {"model", "FILE", "weights: .safetensors (mlg) or TorchScript .pt (torchscript)"},
       {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
-      {"iters", "N", "refinement iterations, " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
-                         " (default 32; iterative backends)"},
-      {"refine", "R", "mlg: half-width (matched px) of the band around the network's estimate that semi-global "
-                      "matching refines it in, 0 = off, " + cli::range_text(0, ranges::kMaxRefinementRadius) +
-                      " (default " + std::to_string(ranges::kDefaultRefinementRadius) + ")"},
+      cli::iterations_option(),
+      cli::refinement_option(),
       {"max-disp", "D", "disparity search range in input-image pixels, " +
                             cli::range_text(ranges::kMinDisparityRange, ranges::kMaxDisparityRange) + " (default 256)"},
       {"scale", "S", "match at S times the input size, 0 < S <= 1, or auto: the largest scale at which the "
@@ -135,9 +132,8 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.device = cli::device_value(a);
   s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
-  s.options.iterations = a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
-  s.options.refinement_radius =
-      a.int_value("refine", ranges::kDefaultRefinementRadius, 0, ranges::kMaxRefinementRadius);
+  s.options.iterations = cli::iterations_value(a);
+  s.options.refinement_radius = cli::refinement_value(a);
   s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");
   s.calib = calibration(a);

@@ -72,6 +72,13 @@ std::string device_value(const ParsedArgs& args);
 std::string precision_value(const ParsedArgs& args, const std::string& device);
 std::string precision_value_of(const std::string& value, const std::string& device);
 
+// The per-frame matching options that infer and eval share (--iters, --refine), one help text each, and
+// their checked values (ValueError naming the option); bench times the same refinement.
+OptionSpec iterations_option();
+OptionSpec refinement_option();
+int iterations_value(const ParsedArgs& args);
+int refinement_value(const ParsedArgs& args);
+
 // "LO..HI", as help strings and messages write a range (of common/setting_ranges.hpp).
 std::string range_text(int lo, int hi);
 
