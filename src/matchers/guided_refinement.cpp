@@ -13,8 +13,8 @@ namespace mlg_stereo {
 namespace {
 
 constexpr int kCensusBits = 48;
-constexpr uint8_t kNoMatchCost = kCensusBits;
-constexpr int kMaxP2 = 200;  // keeps real path values (<= 48 + p2) below the unused lanes' cost  // the matched point lies outside the right image
+constexpr uint8_t kNoMatchCost = kCensusBits;  // the matched point lies outside the right image
+constexpr int kMaxP2 = 200;  // keeps real path values (<= 48 + p2) below the unused lanes' cost
 constexpr int kDirections[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, 1}, {1, -1}, {-1, -1}};
 
 void validate(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate, const GuidedRefinementOptions& o) {
@@ -42,8 +42,9 @@ void validate(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate
   if (!(o.uniqueness >= 0)) throw std::invalid_argument("refine_in_band: uniqueness must be >= 0");
 }
 
-// Per pixel, L lanes (16, 32 or 48 >= K, so that the loops below vectorise): lanes k < K hold the
-// band's labels, the rest a cost no path ever chooses, so every loop runs over all lanes without branches.
+// Per pixel, L lanes (16, 32 or 48, at least the band's count, so that the loops below vectorise): lanes
+// k < count hold the band's labels, the rest a cost no path ever chooses, so every loop runs over all lanes
+// without branches.
 constexpr uint8_t kUnusedLaneCost = 255;  // > any real path value (48 + p2 <= 248), so never a path's minimum
 constexpr int16_t kOutsideBand = 16000;    // neighbour labels beyond the band, in the padded row buffers
 
