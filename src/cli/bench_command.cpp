@@ -176,15 +176,19 @@ double median(std::vector<double> v) {
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
+#ifdef MLG_STEREO_HAVE_OPENCV
+// 1 x 3 x H x W float RGB 0..255 -> the 8-bit BGR image the matchers take.
+cv::Mat bgr_of(const torch::Tensor& t) {
+  auto hwc = t[0].permute({1, 2, 0}).clamp(0, 255).to(torch::kUInt8).contiguous();
+  cv::Mat rgb(static_cast<int>(hwc.size(0)), static_cast<int>(hwc.size(1)), CV_8UC3, hwc.data_ptr()), bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
+}
+#endif
+
 double run_sgbm(const Pair& pair, int64_t max_disparity, int64_t runs) {
 #ifdef MLG_STEREO_HAVE_OPENCV
-  auto to_mat = [](const torch::Tensor& t) {
-    auto hwc = t[0].permute({1, 2, 0}).clamp(0, 255).to(torch::kUInt8).contiguous();
-    cv::Mat rgb(static_cast<int>(hwc.size(0)), static_cast<int>(hwc.size(1)), CV_8UC3, hwc.data_ptr()), bgr;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-    return bgr;
-  };
-  const cv::Mat l = to_mat(pair.left), r = to_mat(pair.right);
+  const cv::Mat l = bgr_of(pair.left), r = bgr_of(pair.right);
   MatcherSpec spec;
   spec.backend = "sgbm";
   auto sgbm = create_matcher(spec);
@@ -222,12 +226,8 @@ double peak_mb(const torch::Device& device) {
 }
 
 #ifdef MLG_STEREO_HAVE_OPENCV
-cv::Mat grey_of(const torch::Tensor& rgb) {  // 1 x 3 x H x W float 0..255 -> CV_8UC1
-  auto grey = (0.299 * rgb[0][0] + 0.587 * rgb[0][1] + 0.114 * rgb[0][2]).clamp(0, 255).to(torch::kUInt8).contiguous();
-  return cv::Mat(static_cast<int>(grey.size(0)), static_cast<int>(grey.size(1)), CV_8UC1, grey.data_ptr()).clone();
-}
-
-// What the mlg backend does after the network (matchers/mlg_matcher.cpp): the band refinement on the CPU.
+// What the mlg backend does after the network (matchers/mlg_matcher.cpp): the band refinement on the CPU,
+// on the grey views it would see (io's to_grey8 of the BGR images).
 void refine(const cv::Mat& left, const cv::Mat& right, const torch::Tensor& disparity, int radius) {
   auto d = disparity.to(torch::kCPU, torch::kFloat32).contiguous();
   const cv::Mat estimate(left.rows, left.cols, CV_32FC1, d.data_ptr<float>());
@@ -244,7 +244,7 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
   const auto l = pair.left.to(device, dtype), r = pair.right.to(device, dtype);
   const RunSettings settings{c.iterations, s.max_disparity, false};
 #ifdef MLG_STEREO_HAVE_OPENCV
-  const cv::Mat grey_left = grey_of(pair.left), grey_right = grey_of(pair.right);
+  const cv::Mat grey_left = to_grey8(bgr_of(pair.left)), grey_right = to_grey8(bgr_of(pair.right));
 #endif
   torch::InferenceMode guard;
   model->forward(l, r, settings);  // warm-up: allocator pools, position-embedding caches

@@ -322,21 +322,23 @@ void evaluate_pair(const EvalSettings& s, const StereoDatasetEntry& entry, Stere
     }
     return;
   }
-  size_t next = 1;  // baselines[0] is "sgbm filled", then one per non-SGBM backend in order
-  for (size_t i = 0; i <= backends.size(); ++i) {
-    const bool background = i == backends.size();
-    if (!background && backends[i].kind == "sgbm") continue;
-    EvalColumn& c = background ? baselines[0] : baselines[next++];
-    const cv::Mat d = background ? filled_from_background(reference.disparity)
-                                 : filled_from(reference.disparity, matched[i].disparity);
+  auto score_baseline = [&](EvalColumn& c, const cv::Mat& d, double ms) {
     EvalPairResult p;
     p.pair = entry.name;
     p.range = options.max_disparity;
-    p.ms = reference.ms + (background ? 0.0 : matched[i].ms);
+    p.ms = ms;
     score_with_truth(truth, d, p);
     log_pair(c.name, p);
     write_maps(s, c.name, entry.name, d, sample.disparity);
     c.add(p);
+  };
+  // baselines[0] is "sgbm filled", then one per non-SGBM backend in order (make_baselines).
+  score_baseline(baselines[0], filled_from_background(reference.disparity), reference.ms);
+  size_t next = 1;
+  for (size_t i = 0; i < backends.size(); ++i) {
+    if (backends[i].kind == "sgbm") continue;
+    score_baseline(baselines[next++], filled_from(reference.disparity, matched[i].disparity),
+                   reference.ms + matched[i].ms);
   }
 }
 
