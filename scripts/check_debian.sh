@@ -6,9 +6,12 @@
 # and ../shared, when present, is mounted read-only beside it so the data tests run too. Inside, it runs
 # exactly the README's test command (scripts/run_tests.sh: install, build, every test).
 #
-# usage: bash scripts/check_debian.sh [--release trixie|bookworm] [--root DIR] [--mirror URL] [--libtorch-only] [--fresh]
+# usage: bash scripts/check_debian.sh [--release trixie|bookworm] [--root DIR] [--mirror URL] [--libtorch-only] [--cuda] [--fresh]
 #   --release NAME   Debian release (default trixie)
-#   --root DIR       where the root lives (default ~/.cache/mlg_stereo/<release>-root)
+#   --root DIR       where the root lives (default ~/.cache/mlg_stereo/<release>[-cuda]-root)
+#   --cuda           Debian 13's CUDA libtorch (libtorch-cuda-dev, nvidia-cuda-toolkit; contrib, non-free)
+#                    instead of the CPU one; every test runs on the CPU, the CUDA ones skip. Where NVIDIA's
+#                    cuDNN download is out of reach, a stand-in inside the root (scripts/cudnn_stand_in.sh)
 #   --mirror URL     Debian archive to bootstrap from (default: the host's, from its apt sources)
 #   --show-mirror    print the mirror that would be used and exit
 #   --libtorch-only  build and test only the libtorch-only configuration (network, trainer, bench)
@@ -78,6 +81,7 @@ RELEASE=trixie
 ROOT=""
 MIRROR=""
 MODE=full
+CUDA=0
 FRESH=0
 SHOW_MIRROR=0
 while [ $# -gt 0 ]; do
@@ -88,7 +92,8 @@ while [ $# -gt 0 ]; do
     --show-mirror) SHOW_MIRROR=1; shift ;;
     --libtorch-only) MODE=libtorch; shift ;;
     --fresh) FRESH=1; shift ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    --cuda) CUDA=1; shift ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
     *) echo "check_debian.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -98,7 +103,12 @@ case "$RELEASE" in
   trixie|bookworm) ;;
   *) echo "check_debian.sh: --release '$RELEASE': expected trixie or bookworm" >&2; exit 2 ;;
 esac
-[ -n "$ROOT" ] || ROOT="${HOME}/.cache/mlg_stereo/${RELEASE}-root"
+if [ "$CUDA" = 1 ] && [ "$RELEASE" != trixie ]; then
+  echo "check_debian.sh: --cuda needs --release trixie (Debian 13 has the CUDA libtorch)" >&2; exit 2
+fi
+COMPONENTS=main
+[ "$CUDA" = 1 ] && COMPONENTS="main contrib non-free non-free-firmware"
+[ -n "$ROOT" ] || ROOT="${HOME}/.cache/mlg_stereo/${RELEASE}$([ "$CUDA" = 1 ] && echo -cuda)-root"
 
 phase_start=$(date +%s)
 run_start=$phase_start
@@ -113,8 +123,8 @@ if [ ! -f "$ROOT/.mlg_root_ready" ]; then
   phase "debootstrap $RELEASE into $ROOT from $MIRROR"
   command -v debootstrap >/dev/null || { $SUDO apt-get update -qq && $SUDO apt-get install -y -qq debootstrap >/dev/null; }
   $SUDO mkdir -p "$ROOT"
-  $SUDO debootstrap --variant=minbase "$RELEASE" "$ROOT" "$MIRROR" >/dev/null
-  echo "deb $MIRROR $RELEASE main" | $SUDO tee "$ROOT/etc/apt/sources.list" >/dev/null
+  $SUDO debootstrap --variant=minbase --components="${COMPONENTS// /,}" "$RELEASE" "$ROOT" "$MIRROR" >/dev/null
+  echo "deb $MIRROR $RELEASE $COMPONENTS" | $SUDO tee "$ROOT/etc/apt/sources.list" >/dev/null
   $SUDO touch "$ROOT/.mlg_root_ready"
 fi
 
@@ -148,17 +158,28 @@ in_root() { $SUDO chroot "$ROOT" /usr/bin/env -i HOME=/root PATH=/usr/sbin:/usr/
   bash -c "$1"; }
 
 in_root 'cat /etc/debian_version'
+TORCH_PACKAGES=libtorch-dev
+if [ "$CUDA" = 1 ]; then
+  TORCH_PACKAGES="libtorch-cuda-dev nvidia-cuda-toolkit"
+  phase "cuDNN for the CUDA libtorch"
+  in_root 'cd /work/mlg_stereo && bash scripts/cudnn_stand_in.sh package'
+fi
 if [ "$MODE" = libtorch ]; then
   phase "install libtorch-only dependencies"
-  in_root 'export DEBIAN_FRONTEND=noninteractive; apt-get update -qq && apt-get install -y -qq --no-install-recommends \
-    build-essential cmake libtorch-dev libopenblas0-pthread libgtest-dev libgmock-dev >/dev/null'
+  in_root "export DEBIAN_FRONTEND=noninteractive; apt-get update -qq && apt-get install -y -qq --no-install-recommends \
+    build-essential cmake $TORCH_PACKAGES libopenblas0-pthread libgtest-dev libgmock-dev >/dev/null"
+  [ "$CUDA" = 0 ] || in_root 'cd /work/mlg_stereo && bash scripts/cudnn_stand_in.sh library'
   phase "build and test the libtorch-only configuration"
   in_root 'cd /work/mlg_stereo && cmake -S . -B build_libtorch_only -DMLG_STEREO_WITH_ROS=OFF \
     -DCMAKE_DISABLE_FIND_PACKAGE_OpenCV=TRUE >/dev/null && cmake --build build_libtorch_only -j"$(nproc)" && \
     cd build_libtorch_only && ctest --output-on-failure'
 else
   phase "install, build and run every test (scripts/run_tests.sh)"
-  in_root 'cd /work/mlg_stereo && bash scripts/run_tests.sh'
+  if [ "$CUDA" = 1 ]; then
+    in_root 'cd /work/mlg_stereo && MLG_STEREO_TORCH=cuda bash scripts/install_deps.sh && bash scripts/cudnn_stand_in.sh library'
+  fi
+  in_root "cd /work/mlg_stereo && MLG_STEREO_TORCH=$([ "$CUDA" = 1 ] && echo cuda || echo cpu) bash scripts/run_tests.sh"
 fi
-in_root 'dpkg-query -W -f="\${Package} \${Version}\n" libtorch-dev libopencv-dev libroscpp-dev catkin 2>/dev/null || true'
+in_root 'dpkg-query -W -f="\${Package} \${Version}\n" libtorch-dev libtorch-cuda-dev nvidia-cuda-toolkit nvidia-cudnn \
+  libopencv-dev libroscpp-dev catkin 2>/dev/null || true'
 phase "done: $RELEASE build and tests passed in $(( $(date +%s) - run_start )) s"

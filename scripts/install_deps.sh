@@ -4,13 +4,23 @@
 # name every one of them alike (checked against both releases' package indexes; scripts/check_debian13.sh
 # runs this script in a trixie root), so there is no per-release list: a name that differs in a later
 # release belongs in a `case "$VERSION_CODENAME"` here, the one place.
+#
+# MLG_STEREO_TORCH=cuda installs Debian 13's CUDA build of libtorch instead (contrib and non-free in the apt
+# sources; it conflicts with libtorch-dev, and its nvidia-cudnn installer downloads cuDNN from NVIDIA):
+# libtorch-cuda-dev, python3-torch-cuda and the CUDA toolkit that its CMake files look for.
 set -euo pipefail
 SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
 export DEBIAN_FRONTEND=noninteractive
+case "${MLG_STEREO_TORCH:-cpu}" in
+  cpu) TORCH_PACKAGES="libtorch-dev python3-torch" ;;
+  cuda) TORCH_PACKAGES="libtorch-cuda-dev python3-torch-cuda nvidia-cuda-toolkit" ;;
+  *) echo "install_deps.sh: MLG_STEREO_TORCH='${MLG_STEREO_TORCH}': expected cpu or cuda" >&2; exit 2 ;;
+esac
 $SUDO apt-get update -qq
+# shellcheck disable=SC2086
 $SUDO apt-get install -y -qq --no-install-recommends \
   build-essential cmake pkg-config git \
-  libtorch-dev libopenblas0-pthread python3-torch \
+  $TORCH_PACKAGES libopenblas0-pthread \
   libopencv-dev libgtest-dev libgmock-dev \
   catkin libroscpp-dev libnodeletlib-dev libnodelet-dev libnodeletlib-tools libcv-bridge-dev \
   libimage-transport-dev libmessage-filters-dev libstereo-msgs-dev \

@@ -1,4 +1,5 @@
 // `mlg_stereo info`: what a configuration or model file holds, per paper module, for people and scripts.
+#include <cmath>
 #include <iomanip>
 #include <iostream>
 
@@ -6,6 +7,7 @@
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/model/model_file.hpp"
+#include "mlg_stereo/network/ops/operator_check.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -14,16 +16,44 @@ const std::vector<cli::OptionSpec>& info_options() {
   static const std::vector<cli::OptionSpec> options = {
       {"config", "NAME", "a shipped configuration: tiny, vits, vitb, vitl, vitg"},
       {"model", "FILE", "a model file (.safetensors written by mlg_stereo)"},
-      {"json", "", "print JSON: {\"config\", \"modules\", \"total_parameters\"}"},
+      {"json", "", "print JSON: {\"config\", \"modules\", \"total_parameters\", \"operators\"}"},
       {"help", "", "show this help"},
   };
   return options;
 }
 
+// The operator check's findings (operator_check.hpp), each with the route the network takes.
+void print_operators(const OperatorReport& report) {
+  std::cout << "libtorch operators on this CPU: " << report.summary() << "\n";
+  for (const auto& f : report.findings) {
+    std::cout << "  " << std::left << std::setw(34) << f.name << std::right << std::scientific << std::setprecision(1)
+              << f.relative_error << (f.right ? "  right" : "  WRONG") << ", runs " << f.route;
+    if (!f.right) std::cout << " (" << f.route_error << ")";
+    std::cout << "\n" << std::defaultfloat;
+  }
+}
+
+JsonValue operators_json(const OperatorReport& report) {
+  JsonValue list = JsonValue::array();
+  for (const auto& f : report.findings) {
+    JsonValue o = JsonValue::object();
+    o["name"] = f.name;
+    auto number = [](double v) { return std::isfinite(v) ? JsonValue(v) : JsonValue("non-finite"); };
+    o["relative_error"] = number(f.relative_error);
+    o["right"] = f.right;
+    o["route"] = f.route;
+    o["route_error"] = number(f.route_error);
+    list.push_back(o);
+  }
+  return list;
+}
+
 void print_table(const std::string& name, const std::map<std::string, int64_t>& counts, const std::string& torch_version) {
   std::cout << "configuration: " << name << "\n" << "libtorch: " << torch_version
             << (torch::cuda::is_available() ? ", CUDA devices: " + std::to_string(torch::cuda::device_count()) : ", no CUDA")
-            << "\n\nparameters per module:\n";
+            << "\n";
+  print_operators(operator_report());
+  std::cout << "\nparameters per module:\n";
   for (const auto& [module, n] : counts) {
     if (module == "total") continue;
     std::cout << "  " << std::left << std::setw(10) << module << std::right << std::setw(14) << n << "  ("
@@ -68,6 +98,7 @@ int run_info_command(int argc, char** argv) {
       j["config"] = name;
       j["modules"] = modules;
       j["total_parameters"] = counts.at("total");
+      j["operators"] = operators_json(operator_report());
       std::cout << dump_json(j, 2) << "\n";
     } else {
       print_table(name, counts, TORCH_VERSION);

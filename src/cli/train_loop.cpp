@@ -49,7 +49,7 @@ struct Progress {
          << std::fixed << std::setprecision(3) << " loss " << smoothed_loss << " epe " << smoothed_epe
          << std::scientific << std::setprecision(2) << " lr " << s.learning_rate << std::fixed << std::setprecision(2)
          << " " << smoothed_seconds << " s/step ETA " << duration(smoothed_seconds * double(last_step_of_run - done));
-    if (s.skipped) line << " (skipped: no valid pixel or non-finite loss)";
+    if (s.skipped) line << " (skipped: " << s.skip_reason << ")";
     std::cerr << (tty ? "\r" : "") << line.str() << (tty ? "   " : "\n") << std::flush;
   }
 };
@@ -74,7 +74,17 @@ int train(Trainer& trainer, const RunControl& c, const std::string& data) {
       recent.emplace_back(s.loss, s.epe);
       if (recent.size() > 100) recent.pop_front();
     }
+    run.skipped += s.skipped;
+    run.consecutive_skipped = s.skipped ? run.consecutive_skipped + 1 : 0;
     log.append(s);
+    if (run.consecutive_skipped >= c.max_skipped) {
+      std::ostringstream why;
+      why << run.consecutive_skipped << " consecutive steps skipped (the last, step " << s.step << ": " << s.skip_reason
+          << "); stopped instead of training on nothing (--max-skipped " << c.max_skipped << "; rows in "
+          << log_path(c.output) << ")";
+      run.stopped_because = why.str();
+      break;
+    }
     const bool at_checkpoint = trainer.next_step() % c.checkpoint_every == 0;
     progress.print(s, total, last, at_checkpoint || s.step % c.log_every == 0 || trainer.next_step() == last);
     if (at_checkpoint) save_run(trainer, c.output);
@@ -87,6 +97,10 @@ int train(Trainer& trainer, const RunControl& c, const std::string& data) {
   for (const auto& [l, e] : recent) run.loss_sum += l, run.epe_sum += e;
   run.recent = static_cast<int64_t>(recent.size());
   write_summary(c.output, trainer, run, data);
+  if (!run.stopped_because.empty()) {
+    std::cerr << "train: " << run.stopped_because << "\n";
+    return 1;
+  }
   std::cout << std::fixed << std::setprecision(3) << (g_stop ? "interrupted" : "stopped") << " at step "
             << trainer.next_step() << "/" << total << " after " << run.steps << " steps in " << duration(run.seconds)
             << "; mean loss " << (run.recent ? run.loss_sum / run.recent : 0.0) << ", EPE "

@@ -33,6 +33,8 @@ const cli::ArgParser& parser() {
       {"steps", "N", "schedule length in steps (default 1000)"},
       {"stop-after", "N", "stop after N steps of this invocation (checkpointed), to train in stages"},
       {"max-minutes", "M", "stop (checkpointed) once this many minutes have passed"},
+      {"max-skipped", "N", "stop with an error after N consecutive skipped steps (no valid pixel, non-finite loss "
+                           "or gradient; default 20)"},
       {"batch", "N", "pairs per step (default 2)"},
       {"crop", "WxH", "training crop (default 256x128)"},
       {"scene", "WxH", "generated scene size before scaling and cropping (default 320x160)"},
@@ -118,6 +120,7 @@ RunControl control_from_args(const cli::ParsedArgs& a) {
   c.output = a.value("output");
   c.stop_after = a.int_value("stop-after", -1, 1, 100000000);
   c.max_minutes = a.double_value("max-minutes", -1);
+  c.max_skipped = a.int_value("max-skipped", 20, 1, 100000000);
   c.checkpoint_every = a.int_value("checkpoint-every", 100, 1, 100000000);
   c.log_every = a.int_value("log-every", 10, 1, 100000000);
   c.threads = a.int_value("threads", 0, 0, 1024);

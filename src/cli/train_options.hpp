@@ -20,6 +20,7 @@ struct RunControl {
   double max_minutes = -1;
   int64_t checkpoint_every = 100, log_every = 10;
   int threads = 0;
+  int64_t max_skipped = 20;  // consecutive skipped steps that end the run with an error
 };
 RunControl control_from_args(const cli::ParsedArgs& a);
 

@@ -18,7 +18,7 @@ namespace fs = std::filesystem;
 
 constexpr const char* kCsvHeader =
     "step,loss,loss_initial,loss_iterative,epe,learning_rate,grad_norm,valid_pixels,skipped,step_seconds,"
-    "loss_self_supervised,photometric";
+    "loss_self_supervised,photometric,skip_reason";
 
 // Keeps the log's rows for steps before `next_step` (a resumed run rewrites the steps after its checkpoint).
 void prepare_log(const std::string& path, int64_t next_step) {
@@ -57,7 +57,8 @@ TrainLog::TrainLog(const std::string& output, int64_t next_step) {
 void TrainLog::append(const StepStats& s) {
   out_ << s.step << ',' << s.loss << ',' << s.loss_initial << ',' << s.loss_iterative << ',' << s.epe << ','
        << s.learning_rate << ',' << s.grad_norm << ',' << s.valid_pixels << ',' << int(s.skipped) << ','
-       << s.seconds << ',' << s.loss_self_supervised << ',' << s.photometric << '\n' << std::flush;
+       << s.seconds << ',' << s.loss_self_supervised << ',' << s.photometric << ',' << s.skip_reason << '\n'
+       << std::flush;
 }
 
 void write_summary(const std::string& output, const Trainer& t, const RunTotals& r, const std::string& data) {
@@ -69,6 +70,9 @@ void write_summary(const std::string& output, const Trainer& t, const RunTotals&
   j["mean_loss_last_steps"] = r.recent > 0 ? r.loss_sum / double(r.recent) : 0.0;
   j["mean_epe_last_steps"] = r.recent > 0 ? r.epe_sum / double(r.recent) : 0.0;
   j["averaged_steps"] = r.recent;
+  j["skipped_steps_this_run"] = r.skipped;
+  j["consecutive_skipped_at_end"] = r.consecutive_skipped;
+  if (!r.stopped_because.empty()) j["stopped_because"] = r.stopped_because;
   j["threads"] = static_cast<int64_t>(at::get_num_threads());
   j["hardware_concurrency"] = static_cast<int64_t>(std::thread::hardware_concurrency());
   j["device"] = t.options().device;

@@ -34,6 +34,9 @@ struct RunTotals {
   int64_t steps = 0;
   double seconds = 0, loss_sum = 0, epe_sum = 0;
   int64_t recent = 0;  // steps averaged into loss_sum and epe_sum
+  int64_t skipped = 0;            // steps without an update
+  int64_t consecutive_skipped = 0;  // at the end of the run
+  std::string stopped_because;    // empty, or why the run ended early with an error
 };
 // summary.json: where the run stands, this invocation's totals, the machine's threads and the data (as
 // SampleSource::describe says it, with the folders as the options record them).

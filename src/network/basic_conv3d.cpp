@@ -2,20 +2,28 @@
 
 #include "mlg_stereo/network/ops/cpu_features.hpp"
 #include "mlg_stereo/network/ops/doubling_transposed_conv.hpp"
+#include "mlg_stereo/network/ops/operator_check.hpp"
 
 namespace mlg_stereo {
 
 torch::Tensor fast_conv3d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
                           int64_t stride, int64_t padding) {
-  if (!cpu_float_inference({x, weight}) || !at::hasMKLDNN() || x.dim() != 5) {
+  if (!cpu_float_inference({x, weight}) || x.dim() != 5) return torch::conv3d(x, weight, bias, stride, padding);
+  if (!operator_routes().direct_onednn_conv3d) {
+    WithoutOneDnn native;
     return torch::conv3d(x, weight, bias, stride, padding);
   }
-  return at::mkldnn_convolution(x.contiguous(), weight.contiguous(), bias, {padding, padding, padding},
-                                {stride, stride, stride}, {1, 1, 1}, 1);
+  return network_operators().conv3d(x, weight, bias, stride, padding);
+}
+
+torch::Tensor transposed_conv3d(const torch::Tensor& x, const torch::Tensor& weight, int64_t stride, int64_t padding) {
+  if (!x.is_cpu()) return torch::conv_transpose3d(x, weight, {}, stride, padding);
+  if (weight.size(2) == 4 && stride == 2 && padding == 1) return doubling_transposed_conv(x, weight);
+  if (!operator_routes().libtorch_transposed_conv3d) return transposed_conv3d_by_convolution(x, weight, stride, padding);
+  return network_operators().transposed_conv3d(x, weight, {}, stride, padding);
 }
 
 BasicConv3dImpl::BasicConv3dImpl(const BasicConv3dOptions& o) {
-  doubling_ = o.transposed && o.kernel == 4 && o.stride == 2 && o.padding == 1;
   stride_ = o.stride;
   padding_ = o.padding;
   if (o.transposed) {
@@ -33,10 +41,8 @@ torch::Tensor BasicConv3dImpl::forward(const torch::Tensor& x) {
   torch::Tensor y;
   if (conv) {
     y = fast_conv3d(x, conv->weight, {}, stride_, padding_);
-  } else if (x.is_cpu() && doubling_) {
-    y = doubling_transposed_conv(x, deconv->weight);
   } else {
-    y = deconv->forward(x);
+    y = transposed_conv3d(x, deconv->weight, stride_, padding_);
   }
   if (!bn) return y;
   return torch::leaky_relu(bn->forward(y), 0.01);

@@ -6,6 +6,7 @@
 
 #include <ros/console.h>
 
+#include "mlg_stereo/network/ops/operator_check.hpp"
 #include "mlg_stereo/ros/message_conversion.hpp"
 
 namespace mlg_stereo {
@@ -109,7 +110,8 @@ bool StereoDepthNode::start() {
                                      {"sync", params_.approximate_sync ? "approximate" : "exact"},
                                      {"image_transport", params_.image_transport},
                                      {"depth_encoding", params_.depth_encoding},
-                                     {"depth_rep117", params_.depth_rep117 ? "true" : "false"}});
+                                     {"depth_rep117", params_.depth_rep117 ? "true" : "false"},
+                                     {"libtorch operators", operator_report().summary()}});
   sync_monitor_ = std::make_unique<SyncMonitor>(InputSubscriber::monitor_order(resolve_input_topics(nh_)),
                                                 params_.sync_warning_timeout);
   {
@@ -155,6 +157,10 @@ bool StereoDepthNode::load_matcher() {
       ModelInfo{spec.backend, spec.model, spec.config, spec.device, spec.precision, matcher_->name(), warmup_ms});
   ROS_INFO("%s: ready: backend %s (%s), device %s, model %s, warm-up %.1f ms", name_.c_str(), spec.backend.c_str(),
            matcher_->name().c_str(), spec.device.c_str(), model.c_str(), warmup_ms);
+  const auto operators = operator_report();  // checked by the warm-up's first network call, or here
+  if (!operators.all_right()) {
+    ROS_WARN("%s: libtorch operators on this CPU: %s", name_.c_str(), operators.summary().c_str());
+  }
   return true;
 }
 

@@ -5,12 +5,15 @@
 #include <torch/version.h>
 
 #include <chrono>
+#include <cstdlib>
+#include <optional>
 #include <cmath>
 #include <stdexcept>
 
 #include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/network/model_config.hpp"
+#include "mlg_stereo/network/ops/operator_check.hpp"
 #include "mlg_stereo/training/trainable_parameters.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
 #include "mlg_stereo/weights/state_dict.hpp"
@@ -43,6 +46,14 @@ class AutocastGuard {
   }
   bool on_;
 };
+
+bool detect_anomaly() {
+  static const bool on = [] {
+    const char* v = std::getenv("MLG_STEREO_DETECT_ANOMALY");
+    return v != nullptr && std::string(v) == "1";
+  }();
+  return on;
+}
 
 void validate(const TrainerOptions& o) {
   auto require = [](bool ok, const std::string& what) {
@@ -132,25 +143,36 @@ StepStats Trainer::step() {
   }
   model_->train();
   if (options_.freeze_batchnorm) freeze_batchnorm(*model_);
-  optimizer_->zero_grad();
-
-  auto loss = batch_loss(b, stats);
   stats.learning_rate = schedule_.learning_rate(next_step_);
-  stats.skipped = (stats.valid_pixels == 0 && b.unlabelled.empty()) || !std::isfinite(stats.loss);
-  if (!stats.skipped) {
+  update(b, stats);
+  ++next_step_;
+  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return stats;
+}
+
+void Trainer::update(const TrainingBatch& b, StepStats& stats) {
+  // Where libtorch's oneDNN computes convolution gradients wrongly on this CPU (operator_check.hpp), forward
+  // and backward run without it: the backward of a convolution follows the kernel its forward chose.
+  WithoutOneDnn native(device_.is_cpu() && !operator_routes().onednn_in_training);
+  // MLG_STEREO_DETECT_ANOMALY=1: autograd names the first operator whose backward gives NaN (slow; to debug).
+  std::optional<torch::autograd::DetectAnomalyGuard> anomaly;
+  if (detect_anomaly()) anomaly.emplace();
+  optimizer_->zero_grad();
+  auto loss = batch_loss(b, stats);
+  if (stats.valid_pixels == 0 && b.unlabelled.empty()) stats.skip_reason = "no valid pixel";
+  else if (!std::isfinite(stats.loss)) stats.skip_reason = "non-finite loss";
+  if (stats.skip_reason.empty()) {
     loss.backward();
     std::vector<torch::Tensor> params;
     for (const auto& p : model_->parameters()) {
       if (p.requires_grad()) params.push_back(p);
     }
     stats.grad_norm = torch::nn::utils::clip_grad_norm_(params, options_.clip_norm);
-    stats.skipped = !std::isfinite(stats.grad_norm);
-    if (!stats.skipped) optimizer_->step(stats.learning_rate);
+    if (!std::isfinite(stats.grad_norm)) stats.skip_reason = "non-finite gradient";
+    else optimizer_->step(stats.learning_rate);
   }
+  stats.skipped = !stats.skip_reason.empty();
   optimizer_->zero_grad();
-  ++next_step_;
-  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return stats;
 }
 
 torch::Tensor Trainer::batch_loss(const TrainingBatch& b, StepStats& stats) {

@@ -32,6 +32,12 @@ class MlgPlumbing(unittest.TestCase):
         if 'not running' in self.diag.message:
             self.fail(self.diag.message)
 
+    def test_diagnostics_report_the_operator_check(self):
+        # The start-up check of libtorch's operators (operator_check.hpp): "N of 5 operators right ...".
+        v = self.diag.wait_for(lambda v, m: 'libtorch operators' in v, 30)
+        self.assertIsNotNone(v, self.diag.values())
+        self.assertRegex(v['libtorch operators'], r'^\d of 5 operators right \(checked against float64\)', v)
+
     def test_outputs_shapes_stamps_frames(self):
         inputs = u.StereoInput(NS)
         outs = {

@@ -23,15 +23,20 @@ class BasicConv3dImpl : public torch::nn::Module {
   torch::nn::BatchNorm3d bn{nullptr};            // null without norm_and_activation
 
  private:
-  bool doubling_ = false;  // a k4 s2 p1 transposed convolution: doubling_transposed_conv on the CPU
   int64_t stride_ = 1, padding_ = 1;
 };
 TORCH_MODULE(BasicConv3d);
 
 // torch::conv3d (cubic stride and padding, no dilation or groups). For CPU inference in float32 it calls
 // oneDNN directly: libtorch 1.13 sends small volumes (batch 1, N C D H <= 20480, kernels <= 3) to its
-// reference loop slow_conv3d, 5-8x slower (32 x 12 x 30 x 40 by 3x3x3: 27.9 -> 3.8 ms).
+// reference loop slow_conv3d, 5-8x slower (32 x 12 x 30 x 40 by 3x3x3: 27.9 -> 3.8 ms); where the operator
+// check found that call wrong, libtorch's conv3d with oneDNN off.
 torch::Tensor fast_conv3d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias = {},
                           int64_t stride = 1, int64_t padding = 0);
+
+// conv_transpose3d(x, weight, stride, padding) with a cubic kernel (Cin x Cout x k x k x k), no bias: on the CPU
+// the project's kernel for k4 s2 p1 (doubling_transposed_conv), else libtorch's operator, or where the operator
+// check found that wrong, transposed_conv3d_by_convolution. Gradients flow.
+torch::Tensor transposed_conv3d(const torch::Tensor& x, const torch::Tensor& weight, int64_t stride, int64_t padding);
 
 }  // namespace mlg_stereo

@@ -59,7 +59,8 @@ struct StepStats {
   double photometric = 0;           // of the unlabelled pairs' last prediction (0..1 image units)
   double learning_rate = 0, grad_norm = 0;
   int64_t valid_pixels = 0;
-  bool skipped = false;  // no valid pixel or a non-finite loss: no update
+  bool skipped = false;     // no update: see skip_reason
+  std::string skip_reason;  // "no valid pixel", "non-finite loss" or "non-finite gradient"; empty when not skipped
   double seconds = 0;
 };
 
@@ -91,6 +92,8 @@ class Trainer {
 
  private:
   TrainingBatch take_batch(int64_t step);
+  // Forward, backward, clipping and the optimizer step on one batch; fills stats (skipped: no update).
+  void update(const TrainingBatch& b, StepStats& stats);
   // The supervised and self-supervised losses of one batch, summed (differentiable); fills stats.
   torch::Tensor batch_loss(const TrainingBatch& b, StepStats& stats);
 

@@ -1,6 +1,7 @@
 #include "mlg_stereo/network/ops/attention_ops.hpp"
 
 #include "mlg_stereo/network/ops/cpu_attention_kernel.hpp"
+#include "mlg_stereo/network/ops/operator_check.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -67,6 +68,11 @@ static bool our_cpu_kernels_first() {
 }
 
 torch::Tensor scaled_dot_product(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
+  if (!operator_routes().attention_kernels) return attention_in_blocks(q, k, v);
+  return network_operators().attention(q, k, v);
+}
+
+torch::Tensor attention_kernels(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
   if (our_cpu_kernels_first()) {  // both check for float32 CPU inference on x86-64 themselves
     if (fused_cpu_attention_applies(q, k, v)) return fused_cpu_attention(q, k, v);
     if (single_query_cpu_attention_applies(q, k, v)) return single_query_cpu_attention(q, k, v);
@@ -101,7 +107,7 @@ torch::Tensor shared_query_attention_in_blocks(const torch::Tensor& q, const tor
 torch::Tensor shared_query_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                      int64_t heads) {
   const auto n = k.size(0), l = q.size(0), t = k.size(1);
-  if (our_cpu_kernels_first()) {
+  if (our_cpu_kernels_first() && operator_routes().attention_kernels) {
     auto qs = q.view({1, l, heads, -1}).expand({n, l, heads, q.size(1) / heads}).transpose(1, 2);  // N x h x L x d
     auto ks = k.view({n, t, heads, -1}).transpose(1, 2), vs = v.view({n, t, heads, -1}).transpose(1, 2);
     if (fused_cpu_attention_applies(qs, ks, vs)) {  // q is read once per item through its zero stride

@@ -7,6 +7,10 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#ifdef MLG_STEREO_HAVE_OPENCV
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#endif
 
 #include "cli_test_support.hpp"
 #include "mlg_stereo/common/json.hpp"
@@ -97,6 +101,44 @@ TEST_F(ToolCli, TrainErrorsNameTheProblem) {
 
 // eval reads images: it exists only where OpenCV does (a libtorch-only build has train, bench and info).
 #ifdef MLG_STEREO_HAVE_OPENCV
+// A KITTI 2015 folder whose one pair has no valid ground truth (0 everywhere), mixed in turn with the scenes:
+// every odd step skips. The log and the summary count it, and --max-skipped ends the run with an error.
+TEST_F(ToolCli, TrainCountsSkippedStepsAndStopsAfterTooManyInARow) {
+  const fs::path kitti = file("kitti");
+  for (const char* d : {"image_2", "image_3", "disp_occ_0"}) fs::create_directories(kitti / d);
+  cv::Mat image(96, 160, CV_8UC3);
+  cv::randu(image, 0, 255);
+  ASSERT_TRUE(cv::imwrite((kitti / "image_2/000000_10.png").string(), image));
+  ASSERT_TRUE(cv::imwrite((kitti / "image_3/000000_10.png").string(), image));
+  ASSERT_TRUE(cv::imwrite((kitti / "disp_occ_0/000000_10.png").string(), cv::Mat::zeros(96, 160, CV_16UC1)));
+  const std::string data = " --dataset kitti2015:" + kitti.string();
+
+  const auto run = file("run");
+  auto r = run_cli("train --output " + run + kSmallRun + data);
+  ASSERT_EQ(r.code, 0) << r.output;
+  auto summary = mlg_stereo::load_json_file(run + "/summary.json");
+  EXPECT_EQ(summary.at("skipped_steps_this_run").as_int(), 1);  // step 1 of 0..2
+  std::ifstream log(run + "/train_log.csv");
+  std::vector<std::string> rows;
+  for (std::string line; std::getline(log, line);) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_NE(rows[0].find(",skipped,"), std::string::npos) << rows[0];
+  EXPECT_NE(rows[2].find(",1,"), std::string::npos) << rows[2];
+  EXPECT_EQ(rows[2].substr(rows[2].size() - 15), ",no valid pixel") << rows[2];
+  EXPECT_EQ(rows[3].back(), ',') << "no reason where the step was taken: " << rows[3];
+
+  const auto stopped = file("stopped");
+  r = run_cli("train --output " + stopped + kSmallRun + data + " --max-skipped 1");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("1 consecutive steps skipped (the last, step 1: no valid pixel); stopped instead of training "
+                          "on nothing"), std::string::npos) << r.output;
+  summary = mlg_stereo::load_json_file(stopped + "/summary.json");
+  EXPECT_EQ(summary.at("next_step").as_int(), 2);
+  EXPECT_NE(summary.at("stopped_because").as_string().find("no valid pixel"), std::string::npos);
+  EXPECT_TRUE(fs::exists(fs::path(stopped) / "checkpoint.safetensors")) << "the run can be resumed after a fix";
+  EXPECT_EQ(run_cli("train --output " + file("bad") + kSmallRun + " --max-skipped 0").code, 1);
+}
+
 std::string middlebury2001() {
   const std::string root = std::string(MLG_SHARED_DIR) + "/data/middlebury2001";
   return fs::exists(root + "/datasets.xml") ? root : "";

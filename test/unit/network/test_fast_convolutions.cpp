@@ -136,7 +136,9 @@ TEST(BasicConv3d, TransposedModuleUsesItsRegisteredWeight) {
   o.norm_and_activation = false;
   mlg_stereo::BasicConv3d m(o);
   auto x = torch::randn({1, 4, 2, 3, 4});
-  EXPECT_TRUE(torch::allclose(m->forward(x), torch::conv_transpose3d(x, m->deconv->weight, {}, 2, 1), 1e-5, 1e-5));
+  // The truth in float64: libtorch 2.6's float32 conv_transpose3d is wrong at this very size on AVX-512 CPUs.
+  const auto truth = torch::conv_transpose3d(x.to(torch::kDouble), m->deconv->weight.detach().to(torch::kDouble), {}, 2, 1);
+  EXPECT_TRUE(torch::allclose(m->forward(x).detach().to(torch::kDouble), truth, 1e-5, 1e-5));
 }
 
 TEST(InitialDisparity, OneChannelConv3dKernelEqualsConv3d) {

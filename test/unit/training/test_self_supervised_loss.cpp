@@ -141,7 +141,7 @@ TEST(SelfSupervisedLoss, TrainerStepMixesBothLossesAndSkipsNothing) {
   ASSERT_EQ(b.unlabelled, std::vector<int64_t>{1});
   EXPECT_EQ(b.valid[1].sum().item<double>(), 0.0);  // never supervised, whatever the sample carried
   const auto s = trainer.step();
-  EXPECT_FALSE(s.skipped);
+  EXPECT_FALSE(s.skipped) << s.skip_reason;
   EXPECT_GT(s.valid_pixels, 0);
   EXPECT_GT(s.loss_self_supervised, 0);
   EXPECT_GT(s.photometric, 0);

@@ -10,8 +10,13 @@ namespace mlg_stereo {
 torch::Tensor multi_head_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                    int64_t heads);
 
-// Same with q, k, v already split: N x heads x L x d.
+// Same with q, k, v already split: N x heads x L x d. Through attention_kernels, or attention_in_blocks where
+// the operator check (operator_check.hpp) found those wrong on this CPU.
 torch::Tensor scaled_dot_product(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
+
+// scaled_dot_product's kernels, unchecked: the project's fused CPU kernels for inference where they apply,
+// else libtorch's fused attention (2.x) or the unfused path (1.13).
+torch::Tensor attention_kernels(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
 
 // Logits per block of the unfused path: about 4 MB of float32, so logits, softmax and the weighted sum of one
 // block stay in a CPU core's cache instead of streaming through memory three times.
