@@ -107,8 +107,9 @@ if [ "$CUDA" = 1 ] && [ "$RELEASE" != trixie ]; then
   echo "check_debian.sh: --cuda needs --release trixie (Debian 13 has the CUDA libtorch)" >&2; exit 2
 fi
 COMPONENTS=main
-[ "$CUDA" = 1 ] && COMPONENTS="main contrib non-free non-free-firmware"
-[ -n "$ROOT" ] || ROOT="${HOME}/.cache/mlg_stereo/${RELEASE}$([ "$CUDA" = 1 ] && echo -cuda)-root"
+FLAVOUR=""
+if [ "$CUDA" = 1 ]; then COMPONENTS="main contrib non-free non-free-firmware"; FLAVOUR=-cuda; fi
+[ -n "$ROOT" ] || ROOT="${HOME}/.cache/mlg_stereo/${RELEASE}${FLAVOUR}-root"
 
 phase_start=$(date +%s)
 run_start=$phase_start
@@ -178,7 +179,9 @@ else
   if [ "$CUDA" = 1 ]; then
     in_root 'cd /work/mlg_stereo && MLG_STEREO_TORCH=cuda bash scripts/install_deps.sh && bash scripts/cudnn_stand_in.sh library'
   fi
-  in_root "cd /work/mlg_stereo && MLG_STEREO_TORCH=$([ "$CUDA" = 1 ] && echo cuda || echo cpu) bash scripts/run_tests.sh"
+  TORCH=cpu
+  [ "$CUDA" = 0 ] || TORCH=cuda
+  in_root "cd /work/mlg_stereo && MLG_STEREO_TORCH=$TORCH bash scripts/run_tests.sh"
 fi
 in_root 'dpkg-query -W -f="\${Package} \${Version}\n" libtorch-dev libtorch-cuda-dev nvidia-cuda-toolkit nvidia-cudnn \
   libopencv-dev libroscpp-dev catkin 2>/dev/null || true'
