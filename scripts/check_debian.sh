@@ -177,7 +177,10 @@ if [ "$MODE" = libtorch ]; then
 else
   phase "install, build and run every test (scripts/run_tests.sh)"
   if [ "$CUDA" = 1 ]; then
-    in_root 'cd /work/mlg_stereo && MLG_STEREO_TORCH=cuda bash scripts/install_deps.sh && bash scripts/cudnn_stand_in.sh library'
+    # The toolkit's glx-alternative-nvidia points libGL.so.1 at a driver this root does not have (cv2 then
+    # fails to import): back to Mesa's.
+    in_root 'cd /work/mlg_stereo && MLG_STEREO_TORCH=cuda bash scripts/install_deps.sh && bash scripts/cudnn_stand_in.sh library \
+      && update-alternatives --set glx /usr/lib/mesa-diverted >/dev/null'
   fi
   TORCH=cpu
   [ "$CUDA" = 0 ] || TORCH=cuda

@@ -5,8 +5,8 @@
 #   package   if NVIDIA's download site answers, the real installer; else an empty nvidia-cudnn package
 #             (equivs) that provides libcudnn.so.9, so that libtorch-cuda-dev installs
 #   library   after libtorch-cuda is installed: where no libcudnn.so.9 exists, a stub with that soname that
-#             defines every cuDNN function libtorch_cuda.so imports (each returns an error status), so that
-#             programs linked with libtorch load
+#             defines every cuDNN function the libtorch libraries import (each returns an error status), so
+#             that programs linked with libtorch, and python3-torch-cuda, load
 # For build roots only: on a machine with a GPU install the real nvidia-cudnn. Runs as root.
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
@@ -42,10 +42,12 @@ EOF
     ;;
   library)
     if ldconfig -p | grep -v "$STUB_DIR" | grep -q 'libcudnn\.so\.9 '; then exit 0; fi
-    torch_cuda="$LIBDIR/libtorch_cuda.so"
-    [ -f "$torch_cuda" ] || { echo "cudnn_stand_in.sh: $torch_cuda is not installed" >&2; exit 1; }
+    [ -f "$LIBDIR/libtorch_cuda.so" ] || { echo "cudnn_stand_in.sh: $LIBDIR/libtorch_cuda.so is not installed" >&2; exit 1; }
     mkdir -p "$STUB_DIR"
-    symbols=$(nm -D --undefined-only "$torch_cuda" | awk '$2 ~ /^cudnn/ {sub(/@.*/, "", $2); print $2}' | sort -u)
+    # Every cuDNN function any libtorch library imports (libtorch_cuda, and libtorch_python for python3-torch-cuda).
+    libraries=$(find "$LIBDIR" -maxdepth 1 -type f -name 'libtorch*.so*')
+    # shellcheck disable=SC2086
+    symbols=$(nm -D --undefined-only $libraries 2>/dev/null | awk '$2 ~ /^cudnn/ {sub(/@.*/, "", $2); print $2}' | sort -u)
     {
       echo "/* Stub cuDNN for a build root without a GPU (scripts/cudnn_stand_in.sh): never called there. */"
       for s in $symbols; do echo "int $s(void) { return 1001; /* CUDNN_STATUS_NOT_INITIALIZED */ }"; done
