@@ -46,6 +46,7 @@ if(CATKIN_ENABLE_TESTING)
     # Debian's catkin links gtest without its main().
     find_package(GTest REQUIRED)
     target_link_libraries(test_ros_units mlg_stereo_nodelet GTest::gtest_main)
+    target_compile_definitions(test_ros_units PRIVATE MLG_STEREO_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   endif()
   # Node-level tests: python test nodes against the nodelet (sgbm, tiny images) under rostest.
   set(MLG_ROSTEST_DEPS mlg_stereo_nodelet stereo_depth_node stereo_pair_publisher depth_snapshot)

@@ -24,6 +24,7 @@
 #include "mlg_stereo/io/stereo_datasets.hpp"
 #include "mlg_stereo/matchers/scaled_matching.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "mlg_stereo/matchers/stereo_stream.hpp"
 #include "mlg_stereo/cli/eval_report.hpp"
 #include "mlg_stereo/evaluation/hole_filling.hpp"
 #include "mlg_stereo/evaluation/metrics.hpp"
@@ -58,6 +59,8 @@ const cli::ArgParser& parser() {
       {"precision", "P", "fp32 (default) | fp16 | bf16"},
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
       {"holes-not-errors", "", "bad-x over predicted pixels only (default: holes count as errors)"},
+      {"warm-start", "", "sequence mode: the pairs in name order are one stream (frames 0.1 s apart); each "
+                         "backend starts a frame from its previous result, as the node does (matchers/stereo_stream.hpp)"},
       {"help", "", "show this help"},
   });
   return p;
@@ -87,6 +90,7 @@ struct EvalSettings {
   double scale = kAutomaticScale;
   bool holes_are_errors = true;
   bool range_given = false;  // --max-disp; otherwise each pair gets its set's range (evaluation_disparity_range)
+  bool warm_start = false;   // --warm-start: the pairs are the frames of one stream
 };
 
 EvalSettings read_settings(const cli::ParsedArgs& a) {
@@ -122,6 +126,7 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");
   s.holes_are_errors = !a.flag("holes-not-errors");
+  s.warm_start = a.flag("warm-start");
   return s;
 }
 
@@ -152,6 +157,7 @@ struct BackendColumn {
   EvalColumn column;
   std::string kind, model;  // what create_matcher gets: mlg | sgbm | torchscript, and the model file
   std::unique_ptr<StereoMatcher> matcher;
+  std::unique_ptr<StereoStream> stream;  // --warm-start only
   BackendColumn(bool holes, std::string name, std::string kind_, std::string model_)
       : column(holes), kind(std::move(kind_)), model(std::move(model_)) {
     column.name = std::move(name);
@@ -172,6 +178,7 @@ std::vector<BackendColumn> make_columns(const EvalSettings& s) {
       spec.model = model;
       if (backend != "mlg") spec.config.clear();
       columns.back().matcher = create_matcher(spec);
+      if (s.warm_start) columns.back().stream = std::make_unique<StereoStream>();
       columns.back().column.description = columns.back().matcher->name();
     }
   }
@@ -233,10 +240,19 @@ struct Matched {
   double ms = 0, scale = 1;
 };
 
+// With a stream: the frame at `stamp_s` of it (warm where the stream is continuous).
 Matched run_matcher(StereoMatcher& matcher, const StereoDatasetSample& sample, const MatchOptions& options,
-                    double scale) {
+                    double scale, StereoStream* stream = nullptr, double stamp_s = 0) {
   const auto start = std::chrono::steady_clock::now();
-  const auto match = match_input_range(matcher, sample.left, sample.right, options, scale);
+  ScaledMatch match;
+  if (stream) {
+    auto step = stream->match(matcher, sample.left, sample.right, stamp_s, "", options, scale);
+    std::cerr << "  " << sample.name << ": " << (step.warm ? "warm" : "cold (" + step.cold_reason + ")") << ", "
+              << step.match.result.iterations_used << " iterations\n";
+    match = std::move(step.match);
+  } else {
+    match = match_input_range(matcher, sample.left, sample.right, options, scale);
+  }
   Matched m;
   m.disparity = match.result.disparity;
   m.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
@@ -286,7 +302,7 @@ cv::Mat filled_from(const cv::Mat& disparity, const cv::Mat& fallback) {
   return out;
 }
 
-void evaluate_pair(const EvalSettings& s, const StereoDatasetEntry& entry, StereoMatcher& sgbm,
+void evaluate_pair(const EvalSettings& s, const StereoDatasetEntry& entry, double stamp_s, StereoMatcher& sgbm,
                    std::vector<BackendColumn>& backends, std::vector<EvalColumn>& baselines) {
   const auto sample = read_stereo_sample(entry);
   MatchOptions options = s.options;
@@ -298,7 +314,8 @@ void evaluate_pair(const EvalSettings& s, const StereoDatasetEntry& entry, Stere
   if (has_truth) truth = truth_of(sample, reference.disparity);
   std::vector<Matched> matched;
   for (auto& b : backends) {
-    matched.push_back(b.kind == "sgbm" ? reference : run_matcher(*b.matcher, sample, options, s.scale));
+    matched.push_back(b.kind == "sgbm" ? reference
+                                       : run_matcher(*b.matcher, sample, options, s.scale, b.stream.get(), stamp_s));
     EvalPairResult p;
     p.pair = entry.name;
     p.range = options.max_disparity;
@@ -351,7 +368,7 @@ int run(const EvalSettings& s) {
   const auto sgbm = create_matcher(sgbm_spec);
   std::cerr << "evaluating " << backends.size() << " backend(s) on " << entries.size() << " " << to_string(s.kind)
             << " pairs\n";
-  for (const auto& entry : entries) evaluate_pair(s, entry, *sgbm, backends, baselines);
+  for (size_t i = 0; i < entries.size(); ++i) evaluate_pair(s, entries[i], 0.1 * i, *sgbm, backends, baselines);
 
   std::vector<EvalColumn> columns;
   for (auto& b : backends) columns.push_back(std::move(b.column));

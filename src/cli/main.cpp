@@ -18,6 +18,7 @@ const Command kCommands[] = {
     {"infer", mlg_stereo::run_infer_command, "disparity, depth and point cloud for one stereo pair"},
     {"eval", mlg_stereo::run_eval_command, "metrics of one or more backends on a dataset with ground truth"},
     {"scenes", mlg_stereo::run_scenes_command, "write generated scenes with ground truth (MiddEval3 layout)"},
+    {"stream", mlg_stereo::run_stream_command, "play a sequence as a live camera: rate, latency, accuracy per frame"},
 #endif
     {"info", mlg_stereo::run_info_command, "describe a model file, the build and the devices"},
     {"bench", mlg_stereo::run_bench_command, "time each network stage against SGBM, with peak memory"},

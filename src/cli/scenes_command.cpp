@@ -1,6 +1,7 @@
 // `mlg_stereo scenes`: writes generated stereo scenes with exact ground truth in the MiddEval3 layout
 // (im0.png, im1.png, disp0GT.pfm, mask0nocc.png, calib.txt with the range), to look at what training sees and to evaluate on scenes
-// from a seed no run trained on (`mlg_stereo eval --dataset middeval3 --root DIR`).
+// from a seed no run trained on (`mlg_stereo eval --dataset middeval3 --root DIR`); with --frames, the frames
+// of a moving camera (`mlg_stereo stream --root DIR/scene_000`).
 #include <cmath>
 #include <fstream>
 #include <filesystem>
@@ -31,6 +32,9 @@ const cli::ArgParser& parser() {
       {"seed", "N", "generator seed (default 1000; training runs use small seeds)"},
       {"realistic", "", "the realistic mix (ground planes, far backgrounds, low light, grey views, ...)"},
       {"textures", "DIR", "photo texture folder (repeatable; with --realistic)", true},
+      {"frames", "N", "a moving camera: N frames of each scene, DIR/scene_NNN/frame_NNNN (default 1: still scenes)"},
+      {"pan", "PX", "with --frames: px per frame every surface moves sideways (a turning camera, default 2)"},
+      {"lateral", "B", "with --frames: sideways translation in baselines per frame, shift B x disparity (default 0.01)"},
       {"help", "", "show this help"},
   });
   return p;
@@ -63,6 +67,12 @@ void write_scene(const fs::path& dir, const StereoSample& s, const SceneGenerato
   write_image((dir / "mask0nocc.png").string(), to_mat((s.valid[0] > 0.5).to(torch::kByte) * 255, CV_8UC1));
 }
 
+std::string numbered(const char* pattern, int64_t n) {
+  char name[32];
+  std::snprintf(name, sizeof(name), pattern, static_cast<long long>(n));
+  return name;
+}
+
 int run(const cli::ParsedArgs& a) {
   a.require({"out"});
   SceneGeneratorOptions o;
@@ -75,12 +85,23 @@ int run(const cli::ParsedArgs& a) {
   }
   const int64_t count = a.int_value("count", 8, 1, 100000);
   const SceneGenerator generator(o, static_cast<uint64_t>(a.int_value("seed", 1000, 0, 2147483647)));
+  const int64_t frames = a.int_value("frames", 1, 1, 100000);
+  CameraMotion motion;
+  motion.pan_px = a.double_value("pan", 2.0);
+  motion.lateral = a.double_value("lateral", 0.01);
+  if (frames == 1 && (a.has("pan") || a.has("lateral"))) throw cli::UsageError("--pan and --lateral need --frames");
   for (int64_t i = 0; i < count; ++i) {
-    char name[32];
-    std::snprintf(name, sizeof(name), "scene_%03lld", static_cast<long long>(i));
-    write_scene(fs::path(a.value("out")) / name, generator.sample(static_cast<uint64_t>(i)), o);
+    const fs::path scene = fs::path(a.value("out")) / numbered("scene_%03lld", i);
+    if (frames == 1) {
+      write_scene(scene, generator.sample(static_cast<uint64_t>(i)), o);
+      continue;
+    }
+    for (int64_t f = 0; f < frames; ++f)
+      write_scene(scene / numbered("frame_%04lld", f), generator.sample_in_motion(static_cast<uint64_t>(i), f, motion), o);
   }
-  std::cout << "wrote " << count << " scenes of " << o.width << "x" << o.height << " to " << a.value("out") << "\n";
+  std::cout << "wrote " << count << " scenes of " << o.width << "x" << o.height;
+  if (frames > 1) std::cout << ", " << frames << " frames each (scene_NNN/frame_NNNN)";
+  std::cout << " to " << a.value("out") << "\n";
   return 0;
 }
 

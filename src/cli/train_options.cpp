@@ -17,7 +17,7 @@ std::pair<int64_t, int64_t> size_value(const cli::ParsedArgs& a, const std::stri
 
 // Options a resumed run takes from its checkpoint; giving them again would train something else.
 const char* const kFixedOnResume[] = {"config", "init-model", "dinov2", "batch", "crop", "scene", "scene-max-disp",
-                                      "dataset", "realistic-scenes", "textures", "unlabelled", "self-weight", "jpeg", "iters", "max-disp", "lr", "weight-decay", "clip", "gamma",
+                                      "dataset", "realistic-scenes", "textures", "unlabelled", "self-weight", "jpeg", "warm-start", "iters", "max-disp", "lr", "weight-decay", "clip", "gamma",
                                       "literal-gamma", "no-freeze-bn", "backbone-blocks", "no-augment", "device",
                                       "precision", "seed"};
 
@@ -47,6 +47,8 @@ const cli::ArgParser& parser() {
                                           "smoothness, left-right), names A..B only (repeatable; needs OpenCV)", true},
       {"self-weight", "X", "weight of the self-supervised loss against the supervised one (default 40)"},
       {"jpeg", "P", "share of pairs given JPEG artefacts, quality 30-95 (default 0)"},
+      {"warm-start", "P", "share of steps that start the iterations from a previous frame's result made from the "
+                          "ground truth (shifted, blurred, noisy, with holes): training for streams (default 0)"},
       {"iters", "N", "refinement iterations while training, " +
                          cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) + " (default 22)"},
       {"max-disp", "D", "network disparity range while training, " + cli::network_disparity_help() +
@@ -111,6 +113,10 @@ TrainerOptions options_from_args(const cli::ParsedArgs& a) {
   o.augmentation.jpeg_probability = a.double_value("jpeg", 0.0);
   if (!(o.augmentation.jpeg_probability >= 0 && o.augmentation.jpeg_probability <= 1)) {
     throw ValueError("--jpeg must be in 0..1, got " + a.value("jpeg"));
+  }
+  o.warm_start.probability = a.double_value("warm-start", 0.0);
+  if (!(o.warm_start.probability >= 0 && o.warm_start.probability <= 1)) {
+    throw ValueError("--warm-start must be in 0..1, got " + a.value("warm-start"));
   }
   return o;
 }

@@ -41,6 +41,21 @@ torch::Tensor to_rgb_tensor(const cv::Mat& image, const char* which) {
   return t.permute({2, 0, 1}).unsqueeze(0).to(torch::kFloat32);
 }
 
+// A warm start's CV_32FC1 disparity -> 1 x 1 x H x W on the device; undefined when there is none.
+torch::Tensor to_initial_tensor(const cv::Mat& initial, const cv::Size& size, const torch::Device& device,
+                                torch::ScalarType dtype) {
+  if (initial.empty()) return {};
+  if (initial.type() != CV_32FC1 || initial.size() != size) {
+    throw std::invalid_argument("mlg: initial disparity must be CV_32FC1 of the images' size " +
+                                std::to_string(size.width) + "x" + std::to_string(size.height) + ", got type " +
+                                std::to_string(initial.type()) + " " + std::to_string(initial.cols) + "x" +
+                                std::to_string(initial.rows));
+  }
+  const cv::Mat dense = initial.isContinuous() ? initial : initial.clone();
+  auto t = torch::from_blob(dense.data, {1, 1, dense.rows, dense.cols}, torch::kFloat32).clone();
+  return t.to(device, dtype);
+}
+
 class MlgMatcher : public StereoMatcher {
  public:
   MlgMatcher(MlgStereo model, torch::Device device, torch::ScalarType dtype, std::string label,
@@ -87,10 +102,13 @@ class MlgMatcher : public StereoMatcher {
       };
     }
 
+    settings.convergence_px = std::max(0.0, options.convergence_px);
+
     torch::InferenceMode guard;
     StageTimer timer(device_);
     auto l = to_rgb_tensor(left, "left").to(device_, dtype_);
     auto r = to_rgb_tensor(right, "right").to(device_, dtype_);
+    settings.initial_disparity = to_initial_tensor(options.initial_disparity, left.size(), device_, dtype_);
     timer.mark("upload");
     auto out = model_->forward(l, r, settings, &timer);
     auto disp = out.disparity.to(torch::kCPU, torch::kFloat32).contiguous();  // 1 x 1 x H x W
@@ -110,6 +128,8 @@ class MlgMatcher : public StereoMatcher {
     std::memcpy(result.confidence.data, conf.data_ptr<float>(), sizeof(float) * conf.numel());
     result.max_disparity_used = static_cast<int>(out.max_disparity_used);
     result.iterations_used = static_cast<int>(out.iterations_used);
+    result.last_update_px = out.last_update_px;
+    result.warm_started = settings.initial_disparity.defined();
     result.stage_ms = timer.stages_ms();
     return result;
   }

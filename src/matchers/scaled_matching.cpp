@@ -76,10 +76,17 @@ ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv
   const cv::Size size = matching_size(left.size(), scale);
   const cv::Mat left_small = resized(left, size, cv::INTER_AREA);
   const cv::Mat right_small = resized(right, size, cv::INTER_AREA);
+  const double to_matched = static_cast<double>(size.width) / left.cols;
+  MatchOptions matched = options;
+  if (!options.initial_disparity.empty()) {
+    matched.initial_disparity = resized(options.initial_disparity, size, cv::INTER_NEAREST).clone();
+    if (to_matched != 1.0) matched.initial_disparity *= to_matched;  // NaN stays NaN
+  }
+  matched.convergence_px = options.convergence_px * to_matched;
   const double resize_ms = ms_since(start);
 
   start = Clock::now();
-  MatchResult match = matcher.match(left_small, right_small, options);
+  MatchResult match = matcher.match(left_small, right_small, matched);
   const double match_ms = ms_since(start);
 
   out.scale_back = static_cast<double>(left.cols) / size.width;
@@ -89,6 +96,8 @@ ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv
   out.result.max_disparity_used = static_cast<int>(std::lround(out.max_disparity_used));
   out.scale = std::min(std::max(scale, 1e-3), 1.0);
   out.result.iterations_used = match.iterations_used;
+  out.result.warm_started = match.warm_started;
+  out.result.last_update_px = match.last_update_px < 0 ? match.last_update_px : match.last_update_px * out.scale_back;
   out.result.stage_ms["resize"] = resize_ms;
   out.result.stage_ms["match"] = match_ms;
   for (const auto& [stage, ms] : match.stage_ms) out.result.stage_ms["match/" + stage] = ms;

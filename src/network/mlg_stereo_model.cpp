@@ -60,6 +60,24 @@ void validate_run_settings(const RunSettings& s) {
   }
 }
 
+torch::Tensor warm_start_disparity(const torch::Tensor& initial, const Padding& padding,
+                                   const torch::Tensor& network_d0, int64_t bins) {
+  if (!initial.defined()) return network_d0;
+  TORCH_CHECK(initial.dim() == 4 && initial.size(1) == 1, "MLG-Stereo: initial disparity must be B x 1 x H x W, got ",
+              initial.sizes());
+  auto padded = padding.pad(initial.to(network_d0.options()));  // B x 1 x H x W, multiples of 32
+  TORCH_CHECK(padded.size(2) == 4 * network_d0.size(2) && padded.size(3) == 4 * network_d0.size(3),
+              "MLG-Stereo: initial disparity ", initial.sizes(), " does not match the input size");
+  const auto known = torch::isfinite(padded) & (padded >= 0);
+  const auto coverage = F::avg_pool2d(known.to(padded.dtype()), F::AvgPool2dFuncOptions(4));  // B x 1 x H4 x W4
+  const auto sum = F::avg_pool2d(torch::where(known, padded, torch::zeros_like(padded)), F::AvgPool2dFuncOptions(4));
+  const auto quarter = (sum / coverage.clamp_min(1e-6) / 4.0).clamp(0.0, static_cast<double>(bins - 1));
+  // Only where the previous result agrees with this frame's own estimate: where the scene moved (an edge
+  // shifted, an object appeared) d0 is the better start, and the iterations would not recover in time.
+  const auto agrees = (quarter - network_d0).abs() <= kWarmStartTolerance / 4.0;
+  return torch::where((coverage >= 0.5) & agrees, quarter, network_d0);
+}
+
 MlgStereoImpl::MlgStereoImpl(const ModelConfig& config) : config_(config) {
   config_.validate();
   feature_network = register_module("feature_network", MultiGranularityFeatureNetwork(config_));
@@ -85,18 +103,26 @@ MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::T
 
   MlgStereoOutput out;
   out.max_disparity_used = 4 * bins;
-  auto disparity = volume.initial_disparity;  // B x 1 x H4 x W4, 1/4-scale pixels
+  // B x 1 x H4 x W4, 1/4-scale pixels: d0, or where a warm start gives one, the previous result.
+  auto disparity = warm_start_disparity(settings.initial_disparity, padding, volume.initial_disparity, bins);
   if (settings.training_outputs) {
     out.initial = padding.unpad(cost_volume->upsample_initial(disparity, features.left[0], features.stem2x));
   }
   if (settings.stop_after) settings.stop_after(0);
   for (int64_t k = 0; k < settings.iterations; ++k) {
-    disparity = recurrent_unit->iterate(state, volume.combined, disparity);
+    auto next = recurrent_unit->iterate(state, volume.combined, disparity);
+    bool converged = false;
+    if (settings.convergence_px > 0) {  // one synchronisation per iteration, only when asked for
+      out.last_update_px = 4.0 * (next - disparity).abs().mean().item<double>();
+      converged = out.last_update_px < settings.convergence_px;
+    }
+    disparity = next;
     if (settings.training_outputs) {
       out.iterations.push_back(padding.unpad(recurrent_unit->upsample(state, disparity, features.stem2x)));
     }
     mark_stage(timer, "lgru_iterations");
     out.iterations_used = k + 1;
+    if (converged) break;
     if (settings.stop_after && k + 1 < settings.iterations && settings.stop_after(k + 1)) break;
   }
   out.disparity = settings.training_outputs

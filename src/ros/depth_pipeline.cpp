@@ -32,14 +32,29 @@ cv::Mat validity_as_confidence(const cv::Mat& disparity) {
 
 DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                                      const StereoCalibration& calib, const FrameSettings& settings,
-                                     const OutputDemand& demand, bool rep117_depth, double match_budget_ms) {
+                                     const OutputDemand& demand, bool rep117_depth, double match_budget_ms,
+                                     const StreamContext& stream) {
   DepthProducts out;
   MatchOptions options;
   options.iterations = settings.iterations;
   options.refinement_radius = settings.refinement_radius;
   options.max_disparity = settings.max_disparity;
   options.time_budget_ms = match_budget_ms;
-  ScaledMatch match = match_input_range(matcher, left, right, options, settings.input_scale);
+  ScaledMatch match;
+  if (stream.stream) {
+    StreamOptions o = stream.stream->options();
+    o.warm_start = settings.warm_start;
+    o.convergence_px = settings.convergence_px;
+    stream.stream->set_options(o);
+    StreamStep step = stream.stream->match(matcher, left, right, stream.stamp_s, stream.calibration, options,
+                                           settings.input_scale);
+    out.warm_start = step.warm;
+    out.cold_reason = step.cold_reason;
+    match = std::move(step.match);
+  } else {
+    options.convergence_px = settings.convergence_px;
+    match = match_input_range(matcher, left, right, options, settings.input_scale);
+  }
   out.scale = match.scale;
   out.automatic_scale = match.automatic;
   out.stage_ms = match.result.stage_ms;

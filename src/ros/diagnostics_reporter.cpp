@@ -30,6 +30,9 @@ void add_settings(diagnostic_updater::DiagnosticStatusWrapper& st, const FrameRe
   st.add("iterations", s.iterations);
   st.add("refinement radius (matched px)", s.refinement_radius);
   st.add("iterations used by backend", f.iterations_used);
+  st.add("warm_start", s.warm_start ? std::string("on") : std::string("off"));
+  st.add("convergence_px", s.convergence_px > 0.0 ? fixed(s.convergence_px, 3) : std::string("off"));
+  st.add("last frame started", f.warm_start ? std::string("warm (previous frame's result)") : "cold: " + f.cold_reason);
   st.add("max_disparity", s.max_disparity);
   st.add("max_disparity used (input px)", fixed(f.max_disparity_used, 1));
   st.add("input_scale", s.input_scale == 0.0 ? std::string("auto") : fixed(s.input_scale, 3));

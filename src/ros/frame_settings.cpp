@@ -50,6 +50,8 @@ FrameSettings sanitize_settings(const FrameSettings& requested, std::vector<std:
   s.point_cloud_decimation = clamp_noted("point_cloud_decimation", s.point_cloud_decimation, 1, kMaxPointCloudDecimation, notes);
   s.points_max_rate = clamp_noted("points_max_rate", s.points_max_rate, 0.0, kMaxPointsRate, notes);
   s.max_latency_ms = clamp_noted("max_latency_ms", s.max_latency_ms, 0.0, kMaxLatencyMs, notes);
+  if (std::isnan(s.convergence_px)) s.convergence_px = 0.0;
+  s.convergence_px = clamp_noted("convergence_px", s.convergence_px, 0.0, kMaxConvergencePx, notes);
   return s;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <sstream>
 
 
 #include <ros/console.h>
@@ -31,6 +32,8 @@ FrameSettings from_config(const StereoDepthConfig& c) {
   s.point_cloud_decimation = c.point_cloud_decimation;
   s.points_max_rate = c.points_max_rate;
   s.max_latency_ms = c.max_latency_ms;
+  s.warm_start = c.warm_start;
+  s.convergence_px = c.convergence_px;
   return s;
 }
 
@@ -45,6 +48,8 @@ void to_config(const FrameSettings& s, StereoDepthConfig* c) {
   c->point_cloud_decimation = s.point_cloud_decimation;
   c->points_max_rate = s.points_max_rate;
   c->max_latency_ms = s.max_latency_ms;
+  c->warm_start = s.warm_start;
+  c->convergence_px = s.convergence_px;
 }
 
 // A textured dummy pair: enough structure that every backend runs its full path once.
@@ -187,6 +192,7 @@ void StereoDepthNode::on_reconfigure(StereoDepthConfig& config, uint32_t, const 
     settings_ = s;
   }
   if (diagnostics_) diagnostics_->set_reconfigure_notes(notes);
+  stream_reset_ = true;
 }
 
 FrameSettings StereoDepthNode::settings_snapshot() const {
@@ -226,9 +232,10 @@ void StereoDepthNode::process(const StereoFrame& frame) {
   report.stage_ms["queue"] = ms_between(frame.received, start);
   DepthProducts products;
   try {
+    if (stream_reset_.exchange(false)) stream_.reset("reconfigure");
     products = compute_depth_products(*matcher_, left, right, check.calibration, settings, demand,
-                                      params_.depth_rep117,
-                                      matching_budget_ms(settings, frame));
+                                      params_.depth_rep117, matching_budget_ms(settings, frame),
+                                      stream_context(frame, check.calibration));
   } catch (const std::invalid_argument& e) {
     report_bad_input(inputs_->topics().left_image, "matcher_input", e.what());
     return;
@@ -242,6 +249,17 @@ void StereoDepthNode::process(const StereoFrame& frame) {
   report.latency_ms = ms_between(frame.received, end);
   report.over_budget = settings.max_latency_ms > 0.0 && report.latency_ms > settings.max_latency_ms;
   diagnostics_->record_frame(report);
+}
+
+StreamContext StereoDepthNode::stream_context(const StereoFrame& frame, const StereoCalibration& c) {
+  StreamContext context;
+  context.stream = &stream_;
+  context.stamp_s = frame.left_image->header.stamp.toSec();
+  std::ostringstream calibration;
+  calibration.precision(17);
+  calibration << c.fx << " " << c.fy << " " << c.cx_left << " " << c.cx_right << " " << c.cy << " " << c.baseline_m;
+  context.calibration = calibration.str();
+  return context;
 }
 
 // The matcher's share of the frame's budget: what is left after the time the pair waited and before what
@@ -278,6 +296,8 @@ void StereoDepthNode::publish_products(const StereoFrame& frame, const StereoCal
   report->scale = products.scale;
   report->automatic_scale = products.automatic_scale;
   report->iterations_used = products.iterations_used;
+  report->warm_start = products.warm_start;
+  report->cold_reason = products.cold_reason;
   report->stage_ms.insert(products.stage_ms.begin(), products.stage_ms.end());
   report->stage_ms["publish"] = ms_between(start, Clock::now());
   report->input_age_ms = (ros::Time::now() - header.stamp).toSec() * 1000.0;

@@ -124,8 +124,8 @@ void draw_layer(RenderedView& view, const SceneLayer& layer, int64_t index, bool
   auto wins = layer.shape.contains(source, y) & (d > depth);
   if (found.defined()) wins = wins & found;
   if (!wins.any().item<bool>()) return;
-  const auto colour = training_detail::evaluate_texture(layer.texture, source - layer.shape.xc,
-                                                        y - layer.shape.yc);  // [3, h, w]
+  const auto colour = training_detail::evaluate_texture(layer.texture, source - layer.shape.xc - layer.texture_dx,
+                                                        y - layer.shape.yc - layer.texture_dy);  // [3, h, w]
   auto target = view.colour.narrow(1, box.y0, box.height()).narrow(2, box.x0, box.width());
   target.copy_(torch::where(wins.unsqueeze(0), colour, target));
   depth.copy_(torch::where(wins, d, depth));
@@ -225,7 +225,33 @@ SceneGenerator::SceneGenerator(SceneGeneratorOptions options, uint64_t seed) : o
 
 StereoSample SceneGenerator::next() { return sample(next_index_++); }
 
-StereoSample SceneGenerator::sample(uint64_t index) const {
+StereoSample SceneGenerator::sample(uint64_t index) const { return sample_in_motion(index, 0, CameraMotion()); }
+
+namespace {
+
+// Frame `frame` of a sideways camera motion: foreground layers move as a whole, the back plane and ground
+// (the first `backgrounds` layers, which must keep covering the view) scroll their texture.
+void move_layers(std::vector<SceneLayer>& layers, size_t backgrounds, int64_t frame, const CameraMotion& motion) {
+  const auto t = static_cast<double>(frame);
+  for (size_t i = 0; i < layers.size(); ++i) {
+    auto& layer = layers[i];
+    const double dx = t * (motion.pan_px + motion.lateral * layer.surface.d0);
+    const double dy = t * motion.pan_y_px;
+    if (i < backgrounds) {
+      layer.texture_dx += dx;
+      layer.texture_dy += dy;
+      continue;
+    }
+    layer.surface.xc += dx;
+    layer.surface.yc += dy;
+    layer.shape.xc += dx;
+    layer.shape.yc += dy;
+  }
+}
+
+}  // namespace
+
+StereoSample SceneGenerator::sample_in_motion(uint64_t index, int64_t frame, const CameraMotion& motion) const {
   torch::NoGradGuard no_grad;
   SceneRandom rng(training_detail::mix64(seed_ ^ training_detail::mix64(index + 0x632BE59BD9B4E019ull)));
   auto generator = at::detail::createCPUGenerator(rng.next_u64());
@@ -241,9 +267,17 @@ StereoSample SceneGenerator::sample(uint64_t index) const {
   layers.push_back(training_detail::random_background(rng, generator, limits, device));
   if (options_.ground_probability > 0.0 && rng.chance(options_.ground_probability))
     layers.push_back(training_detail::random_ground(rng, generator, limits, layers[0].surface.max, device));
+  const size_t backgrounds = layers.size();
   const int64_t count = rng.integer(options_.min_layers, options_.max_layers);
   for (int64_t i = 0; i < count; ++i)
     layers.push_back(training_detail::random_foreground(rng, generator, limits, layers[0].surface.d0, device));
+  if (frame != 0) {
+    move_layers(layers, backgrounds, frame, motion);
+    // Sensor noise of its own for each frame; everything else about the cameras stays.
+    // (Not drawn from rng: the photometric draws below must be those of frame 0.)
+    generator = at::detail::createCPUGenerator(
+        training_detail::mix64(seed_ ^ training_detail::mix64(index ^ training_detail::mix64(static_cast<uint64_t>(frame)))));
+  }
 
   const auto options = torch::TensorOptions().dtype(torch::kFloat).device(device);
   const auto left = render_view(layers, options_.height, options_.width, false, options);

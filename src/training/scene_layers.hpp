@@ -49,6 +49,7 @@ struct SceneLayer {
   DisparitySurface surface;
   LayerShape shape;
   ProceduralTexture texture;
+  double texture_dx = 0, texture_dy = 0;  // the texture scrolls by this over a fixed surface (moving views)
 };
 
 struct LayerLimits {

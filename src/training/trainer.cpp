@@ -1,4 +1,5 @@
 #include "mlg_stereo/training/trainer.hpp"
+#include "mlg_stereo/training/warm_start_augmentation.hpp"
 
 #include <ATen/Parallel.h>
 #include <ATen/autocast_mode.h>
@@ -175,6 +176,20 @@ void Trainer::update(const TrainingBatch& b, StepStats& stats) {
   optimizer_->zero_grad();
 }
 
+torch::Tensor Trainer::warm_start_for(const TrainingBatch& b, int64_t rows) const {
+  const auto& o = options_.warm_start;
+  if (o.probability <= 0) return {};
+  // Drawn from the seed and the step, so that a resumed run draws what an uninterrupted one would.
+  auto generator = at::detail::createCPUGenerator(options_.seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(next_step_));
+  if (torch::rand({1}, generator).item<double>() >= o.probability) return {};
+  auto initial = previous_frame_like(b.disparity, b.valid, o, generator);  // B x 1 x H x W, NaN unknown
+  if (rows > initial.size(0)) {  // the mirrored unlabelled rows have no ground truth: d0 there
+    initial = torch::cat({initial, torch::full({rows - initial.size(0), 1, initial.size(2), initial.size(3)}, NAN,
+                                               initial.options())});
+  }
+  return initial.to(device_);
+}
+
 torch::Tensor Trainer::batch_loss(const TrainingBatch& b, StepStats& stats) {
   const auto batch = b.left.size(0);
   auto left = b.left.to(device_), right = b.right.to(device_);
@@ -186,8 +201,10 @@ torch::Tensor Trainer::batch_loss(const TrainingBatch& b, StepStats& stats) {
     left = torch::cat({left, mirrored_left});    // [B + U, 3, H, W]
     right = torch::cat({right, mirrored_right});
   }
+  RunSettings settings{options_.train_iterations, options_.max_disparity, true};
+  settings.initial_disparity = warm_start_for(b, left.size(0));
   AutocastGuard autocast(options_.precision == "bf16");
-  auto out = model_->forward(left, right, RunSettings{options_.train_iterations, options_.max_disparity, true});
+  auto out = model_->forward(left, right, settings);
   auto first = [&](const torch::Tensor& t) { return t.narrow(0, 0, batch); };
   std::vector<torch::Tensor> iterations;
   for (const auto& d : out.iterations) iterations.push_back(first(d));

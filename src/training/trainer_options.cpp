@@ -53,6 +53,11 @@ void for_each_field(TrainerOptions& o, Visitor&& v) {
   v("scene_max_disparity", o.scene_max_disparity);
   v("datasets", o.datasets);
   v("scene_realistic", o.scene_realistic);
+  v("warm_start_probability", o.warm_start.probability);
+  v("warm_start_max_shift", o.warm_start.max_shift);
+  v("warm_start_max_blur", o.warm_start.max_blur);
+  v("warm_start_noise_px", o.warm_start.noise_px);
+  v("warm_start_hole_fraction", o.warm_start.hole_fraction);
   v("scene_textures", o.scene_textures);
   v("aug_jpeg_probability", a.jpeg_probability);
   v("aug_jpeg_min_quality", a.jpeg_min_quality);

@@ -5,6 +5,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <thread>
 #include <vector>
@@ -257,6 +259,41 @@ TEST(FrameSettings, CfgRangesAreTheCoreRanges) {
   EXPECT_EQ(hi.point_cloud_decimation, kMaxPointCloudDecimation);
   EXPECT_EQ(hi.points_max_rate, kMaxPointsRate);
   EXPECT_EQ(hi.max_latency_ms, kMaxLatencyMs);
+  EXPECT_EQ(lo.convergence_px, 0.0);
+  EXPECT_EQ(hi.convergence_px, kMaxConvergencePx);
+}
+
+// A live camera's defaults have one definition (matchers/stereo_stream.hpp live_camera), which the .cfg,
+// FrameSettings and the launch file repeat; `mlg_stereo stream` plays sequences with the same.
+TEST(FrameSettings, LiveCameraDefaultsAgreeInCfgSettingsAndLaunchFile) {
+  namespace live = mlg_stereo::live_camera;
+  const auto d = mlg_stereo::StereoDepthConfig::__getDefault__();
+  const ms::FrameSettings s;
+  EXPECT_EQ(d.iterations, live::kIterations);
+  EXPECT_EQ(s.iterations, live::kIterations);
+  EXPECT_EQ(d.max_disparity, live::kMaxDisparity);
+  EXPECT_EQ(s.max_disparity, live::kMaxDisparity);
+  EXPECT_DOUBLE_EQ(d.input_scale, live::kInputScale);
+  EXPECT_DOUBLE_EQ(s.input_scale, live::kInputScale);
+  EXPECT_DOUBLE_EQ(d.convergence_px, live::kConvergencePx);
+  EXPECT_DOUBLE_EQ(s.convergence_px, live::kConvergencePx);
+  EXPECT_EQ(d.warm_start, s.warm_start);
+  // The launch file's <arg name="X" default="V"/>.
+  std::ifstream file(std::string(MLG_STEREO_SOURCE_DIR) + "/launch/stereo_depth.launch");
+  ASSERT_TRUE(file) << "launch/stereo_depth.launch";
+  const std::string launch((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  auto arg_default = [&](const std::string& name) {
+    const std::string key = "<arg name=\"" + name + "\" default=\"";
+    const auto at = launch.find(key);
+    if (at == std::string::npos) return std::string("(absent)");
+    const auto from = at + key.size();
+    return launch.substr(from, launch.find('"', from) - from);
+  };
+  EXPECT_EQ(std::stoi(arg_default("iterations")), live::kIterations);
+  EXPECT_EQ(std::stoi(arg_default("max_disparity")), live::kMaxDisparity);
+  EXPECT_DOUBLE_EQ(std::stod(arg_default("input_scale")), live::kInputScale);
+  EXPECT_DOUBLE_EQ(std::stod(arg_default("convergence_px")), live::kConvergencePx);
+  EXPECT_EQ(arg_default("warm_start"), d.warm_start ? "true" : "false");
 }
 
 TEST(FrameSettings, ImpossibleDepthWindowIsRefusedAndThePreviousOneKept) {
@@ -281,8 +318,9 @@ TEST(FrameSettings, ImpossibleDepthWindowIsRefusedAndThePreviousOneKept) {
 
 TEST(FrameSettings, InputScaleZeroMeansAutomaticOthersAreClamped) {
   ms::FrameSettings s;
+  s.input_scale = 0.0;
   std::vector<std::string> notes;
-  EXPECT_EQ(ms::sanitize_settings(s, &notes).input_scale, 0.0);  // the default: automatic
+  EXPECT_EQ(ms::sanitize_settings(s, &notes).input_scale, 0.0);  // automatic
   EXPECT_TRUE(notes.empty());
   s.input_scale = 0.05;
   EXPECT_DOUBLE_EQ(ms::sanitize_settings(s, &notes).input_scale, 0.1);

@@ -18,5 +18,6 @@ constexpr double kMaxMinDepth = 1e4, kMinMaxDepth = 0.01, kMaxMaxDepth = 1e4;  /
 constexpr int kMaxPointCloudDecimation = 16;
 constexpr double kMaxPointsRate = 100.0;   // Hz
 constexpr double kMaxLatencyMs = 60000.0;
+constexpr double kMaxConvergencePx = 10.0;  // stream: mean update below which the iterations stop
 
 }  // namespace mlg_stereo::ranges

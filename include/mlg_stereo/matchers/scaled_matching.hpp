@@ -29,7 +29,9 @@ struct ScaledMatch {
 
 // Resizes left and right (area averaging) to matching_size(scale), matches, and brings disparity and
 // confidence back to input size by nearest neighbour (no blending across depth edges, NaN kept), the
-// disparity multiplied by scale_back. options.max_disparity is in matched pixels. Stage times: "resize",
+// disparity multiplied by scale_back. options.max_disparity is in matched pixels; options.initial_disparity
+// (input size) and options.convergence_px are in input pixels, like the result, and converted here; the
+// result's last_update_px is in input pixels too. Stage times: "resize",
 // "match", "match/<stage>". Throws what the matcher throws.
 ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                            const MatchOptions& options, double scale);

@@ -23,6 +23,12 @@ struct MatchOptions {
   // mlg: half-width (matched px) of the band around the network's estimate that semi-global matching searches
   // at the matched resolution for a precise, sub-pixel disparity (matchers/guided_refinement.hpp); 0 = off.
   int refinement_radius = ranges::kDefaultRefinementRadius;
+  // Warm start (iterative backends; others ignore it): a disparity of the same view and size as the inputs
+  // of match(), px, NaN where unknown, usually the previous frame's result (matchers/stereo_stream.hpp).
+  cv::Mat initial_disparity;
+  // Iterative backends: stop once an iteration changes the disparity by less than this on average (px of the
+  // matched images); 0 = run every iteration.
+  double convergence_px = 0;
 };
 
 struct MatchResult {
@@ -30,6 +36,8 @@ struct MatchResult {
   cv::Mat confidence;  // CV_32FC1 in [0, 1], same size, or empty when the backend has none
   int max_disparity_used = 0;                 // after rounding and clamping
   int iterations_used = 0;                    // 0 for non-iterative backends
+  double last_update_px = -1;                 // iterative backends with convergence_px: last mean |update|
+  bool warm_started = false;                  // the backend started from options.initial_disparity
   std::map<std::string, double> stage_ms;     // wall time per stage, for diagnostics and benchmarks
 };
 

@@ -17,6 +17,10 @@ namespace mlg_stereo {
 
 // Chosen per call; none of these needs other weights.
 struct RunSettings {
+  RunSettings() = default;
+  RunSettings(int64_t iterations_, int64_t max_disparity_, bool training_outputs_ = false)
+      : iterations(iterations_), max_disparity(max_disparity_), training_outputs(training_outputs_) {}
+
   int64_t iterations = 32;        // 1..64
   int64_t max_disparity = 192;    // multiple of 32 up to 768, clamped to what the width allows
   bool training_outputs = false;  // also return the upsampled initial disparity and every iteration
@@ -24,6 +28,12 @@ struct RunSettings {
   // always runs), then after each iteration with the number done; true ends the refinement there. Unset: all
   // `iterations`.
   std::function<bool(int64_t)> stop_after = nullptr;
+  // Warm start (streams): B x 1 x H0 x W0 disparity in input px of the unpadded input, NaN where there is
+  // none (a previous frame's result). The iterations start from its 1/4-scale mean in each 4x4 cell that is at
+  // least half covered, from the network's own d0 elsewhere. Undefined: d0 everywhere.
+  torch::Tensor initial_disparity;
+  // Stop refining once an iteration moves the disparity by less than this on average (input px); 0 = never.
+  double convergence_px = 0;
 };
 
 struct MlgStereoOutput {
@@ -32,7 +42,8 @@ struct MlgStereoOutput {
   torch::Tensor initial;                   // training_outputs: upsampled d0, B x 1 x H0 x W0
   std::vector<torch::Tensor> iterations;   // training_outputs: each iteration upsampled, B x 1 x H0 x W0
   int64_t max_disparity_used = 0;          // 4 * D4 after clamping
-  int64_t iterations_used = 0;             // fewer than requested when stop_after ended the refinement
+  int64_t iterations_used = 0;             // fewer than requested when stop_after or convergence ended it
+  double last_update_px = -1;              // mean |update| of the last iteration, input px (-1: not measured)
 };
 
 // Inputs are padded to multiples of 32 with replicate padding split evenly between the sides (IGEV's
@@ -69,5 +80,14 @@ class MlgStereoImpl : public torch::nn::Module {
 TORCH_MODULE(MlgStereo);
 
 void validate_run_settings(const RunSettings& settings);
+
+// The start of the iterations for RunSettings::initial_disparity: `initial` (B x 1 x H0 x W0, input px, NaN =
+// none) padded as the input is, averaged over each 4x4 cell and divided by 4, clamped to the volume's
+// [0, bins - 1]; cells with less than half of their pixels known, cells where it differs from `network_d0`
+// (B x 1 x H4 x W4) by more than kWarmStartTolerance input px, and everything where initial is undefined take
+// network_d0.
+constexpr double kWarmStartTolerance = 8.0;
+torch::Tensor warm_start_disparity(const torch::Tensor& initial, const Padding& padding,
+                                   const torch::Tensor& network_d0, int64_t bins);
 
 }  // namespace mlg_stereo

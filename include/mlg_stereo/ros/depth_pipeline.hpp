@@ -10,6 +10,7 @@
 
 #include "mlg_stereo/geometry/stereo_geometry.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "mlg_stereo/matchers/stereo_stream.hpp"
 #include "mlg_stereo/ros/frame_settings.hpp"
 
 namespace mlg_stereo {
@@ -37,7 +38,17 @@ struct DepthProducts {
   double scale = 1.0;                // the matching scale that ran
   bool automatic_scale = false;      // chosen to fit the model's trained range (input_scale 0)
   int iterations_used = 0;
+  bool warm_start = false;   // started from the previous frame's result
+  std::string cold_reason;   // why not, when it did not
   std::map<std::string, double> stage_ms;
+};
+
+// The stream a frame belongs to: with a StereoStream the frame starts from the previous one's result while the
+// stream is continuous (matchers/stereo_stream.hpp); without one every frame is matched on its own.
+struct StreamContext {
+  StereoStream* stream = nullptr;
+  double stamp_s = 0;
+  std::string calibration;  // changes when the calibration does
 };
 
 // left, right: matcher inputs of the same size and type. calib: at input resolution (outputs are at input
@@ -45,7 +56,7 @@ struct DepthProducts {
 DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                                      const StereoCalibration& calib, const FrameSettings& settings,
                                      const OutputDemand& demand, bool rep117_depth = true,
-                                     double match_budget_ms = 0.0);
+                                     double match_budget_ms = 0.0, const StreamContext& stream = StreamContext());
 
 }  // namespace ros1
 }  // namespace mlg_stereo

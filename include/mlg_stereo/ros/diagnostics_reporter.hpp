@@ -29,6 +29,8 @@ struct FrameReport {
   double scale = 1;                    // matching scale that ran
   bool automatic_scale = false;
   int iterations_used = 0;
+  bool warm_start = false;             // started from the previous frame's result
+  std::string cold_reason;             // why not
   OutputDemand published;
   std::map<std::string, double> stage_ms;
   double input_age_ms = 0;             // ros::Time::now() - stamp at publication

@@ -2,6 +2,7 @@
 // (stereo_depth_node): wiring of inputs, worker, matcher, outputs, dynamic reconfigure and diagnostics.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <memory>
 #include <mutex>
@@ -14,6 +15,7 @@
 #include "mlg_stereo/StereoDepthConfig.h"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/ros/camera_validation.hpp"
+#include "mlg_stereo/ros/depth_pipeline.hpp"
 #include "mlg_stereo/ros/diagnostics_reporter.hpp"
 #include "mlg_stereo/ros/frame_settings.hpp"
 #include "mlg_stereo/ros/inference_worker.hpp"
@@ -50,6 +52,8 @@ class StereoDepthNode {
                         const OutputDemand& demand, const cv::Mat& left, FrameReport* report);
   bool take_points_slot(double max_rate);
   double matching_budget_ms(const FrameSettings& settings, const StereoFrame& frame) const;
+  // The stream this frame continues (stamp, calibration) for the warm start.
+  StreamContext stream_context(const StereoFrame& frame, const StereoCalibration& calibration);
   void report_bad_input(const std::string& topic, const std::string& code, const std::string& reason);
   void update_input_subscription();
   void check_sync();
@@ -70,6 +74,8 @@ class StereoDepthNode {
   KeyedThrottle bad_input_log_{5.0};
   std::chrono::steady_clock::time_point last_points_{};
   double after_match_ms_ = 0.0;  // geometry and publication of the last frame (worker thread only)
+  StereoStream stream_;           // the previous frame's result for the warm start (worker thread only)
+  std::atomic<bool> stream_reset_{false};  // a reconfigure asks the worker to start the next frame cold
   std::mutex connect_mutex_;
   std::unique_ptr<OutputPublishers> outputs_;
   std::unique_ptr<InputSubscriber> inputs_;

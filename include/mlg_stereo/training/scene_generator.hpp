@@ -83,6 +83,16 @@ struct StereoSample {
   bool labelled = true;
 };
 
+// A camera moving past the scene, per frame: every surface appears shifted by pan_px + lateral * d px
+// horizontally (d: its disparity at its centre, so near surfaces move more) and pan_y_px vertically. The back
+// plane and the ground keep their disparity and scroll their texture (they must keep covering the view);
+// every other surface moves with its shape. Each frame is rendered as a scene, so its ground truth is exact.
+struct CameraMotion {
+  double pan_px = 0;    // a turning camera: every surface alike
+  double pan_y_px = 0;
+  double lateral = 0;   // a sideways translation, in baselines per frame (d px of shift per baseline)
+};
+
 class SceneGenerator {
  public:
   // Throws std::invalid_argument for inconsistent options (sizes, disparity range, layer counts, slopes).
@@ -95,6 +105,9 @@ class SceneGenerator {
   // small tensor ops: loader threads are best run with at::set_num_threads(1) (about 0.3 s of one core at
   // 256x512), as OpenMP barriers on a busy machine slow it down many times over.
   StereoSample sample(uint64_t index) const;
+  // Frame `frame` of scene `index` seen by a moving camera; frame 0 is sample(index). The frames share the
+  // scene and the cameras' response, and differ in position and sensor noise.
+  StereoSample sample_in_motion(uint64_t index, int64_t frame, const CameraMotion& motion) const;
 
   const SceneGeneratorOptions& options() const { return options_; }
 

@@ -17,6 +17,7 @@
 #include "mlg_stereo/training/sample_source.hpp"
 #include "mlg_stereo/training/self_supervised_loss.hpp"
 #include "mlg_stereo/training/sequence_loss.hpp"
+#include "mlg_stereo/training/warm_start_augmentation.hpp"
 
 namespace mlg_stereo {
 
@@ -46,6 +47,7 @@ struct TrainerOptions {
   // and trained by the self-supervised loss.
   std::vector<std::string> unlabelled;
   SelfSupervisedLossOptions self_supervised;
+  WarmStartAugmentation warm_start;  // streams: starts like a previous frame's result (probability 0 = off)
 };
 
 std::string trainer_options_to_json(const TrainerOptions& options);
@@ -96,6 +98,8 @@ class Trainer {
   void update(const TrainingBatch& b, StepStats& stats);
   // The supervised and self-supervised losses of one batch, summed (differentiable); fills stats.
   torch::Tensor batch_loss(const TrainingBatch& b, StepStats& stats);
+  // RunSettings::initial_disparity for this step (TrainerOptions::warm_start), `rows` rows; undefined: d0.
+  torch::Tensor warm_start_for(const TrainingBatch& b, int64_t rows) const;
 
   MlgStereo model_;
   TrainerOptions options_;

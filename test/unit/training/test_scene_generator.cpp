@@ -314,5 +314,47 @@ TEST(SceneGenerator, SpeedOfDefaultSample) {
   EXPECT_LT(cpu_ms, 1000.0);
 }
 
+// A moving camera (sample_in_motion): frame 0 is the still scene; each frame stays an exact re-rendering (the
+// right view warped by the ground truth reproduces the left); with a pure pan of 3 px a frame, every
+// foreground surface (labels above the back plane and ground) moves by exactly 3 px a frame.
+TEST(SceneGenerator, MovingCameraFramesAreExactAndMoveByThePan) {
+  auto o = exact_options();
+  o.ground_probability = 0;  // the back plane is the only background layer (label 0)
+  SceneGenerator generator(o, 31);
+  CameraMotion pan;
+  pan.pan_px = 3;
+  for (uint64_t i = 0; i < 3; ++i) {
+    const auto still = generator.sample(i);
+    const auto frame0 = generator.sample_in_motion(i, 0, pan);
+    EXPECT_TRUE(torch::equal(still.left, frame0.left) && torch::equal(still.disparity, frame0.disparity)) << i;
+    const auto frame2 = generator.sample_in_motion(i, 2, pan);
+    const auto [mean, within_3] = warp_error(frame2);
+    EXPECT_LT(mean, 1.0f) << "scene " << i;
+    EXPECT_GT(within_3, 0.99f) << "scene " << i;
+    // Frame 2 at x shows what frame 0 showed at x - 6 where foreground surfaces are in front in both (the
+    // static back plane, slanted or curved, may cover a moving surface in one frame and not in the other).
+    const int64_t w = o.width, s = 6;
+    const auto moved = frame2.surface.narrow(2, s, w - s), before = still.surface.narrow(2, 0, w - s);
+    const auto foreground = (moved > 0) & (before > 0);
+    const auto count = foreground.sum().item<int64_t>();
+    ASSERT_GT(count, 500) << "scene " << i << " has too little foreground";
+    const auto same = foreground & (moved == before);
+    EXPECT_GT(same.sum().item<int64_t>(), 0.99 * count) << i;
+    const auto d_moved = frame2.disparity.narrow(2, s, w - s).masked_select(same);
+    const auto d_before = still.disparity.narrow(2, 0, w - s).masked_select(same);
+    EXPECT_LT((d_moved - d_before).abs().max().item<float>(), 1e-3f) << i;
+    // The back plane keeps its disparity: it is the same surface, its texture scrolled.
+    const auto back = (frame2.surface == 0) & (still.surface == 0);
+    EXPECT_TRUE(torch::allclose(frame2.disparity.masked_select(back), still.disparity.masked_select(back)));
+    EXPECT_FALSE(torch::equal(frame2.left, still.left));
+  }
+  // A sideways translation moves near surfaces more than far ones: disparity d moves by lateral * d a frame.
+  CameraMotion lateral;
+  lateral.lateral = 0.05;
+  const auto [mean, within_3] = warp_error(generator.sample_in_motion(0, 4, lateral));
+  EXPECT_LT(mean, 1.0f);
+  EXPECT_GT(within_3, 0.99f);
+}
+
 }  // namespace
 }  // namespace mlg_stereo

@@ -1,0 +1,345 @@
+// `mlg_stereo stream`: plays a sequence of stereo frames through each backend as a live camera would and
+// reports what a robot gets: output rate, latency, warm starts and per-frame accuracy (the stream benchmark).
+// Frame i arrives at i / rate seconds; whenever the matcher is free it takes the newest frame that has arrived
+// (the node's single-slot queue, ros/inference_worker.hpp), so a slow matcher drops frames instead of falling
+// behind. Accuracy is scored after the timed run, so scoring never delays a frame.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "mlg_stereo/cli/args.hpp"
+#include "mlg_stereo/cli/commands.hpp"
+#include "mlg_stereo/common/split_list.hpp"
+#include "mlg_stereo/evaluation/metrics.hpp"
+#include "mlg_stereo/evaluation/photometric_metrics.hpp"
+#include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/io/stereo_datasets.hpp"
+#include "mlg_stereo/matchers/stereo_stream.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+namespace fs = std::filesystem;
+using cli::UsageError;
+using cli::ValueError;
+using Clock = std::chrono::steady_clock;
+
+const cli::ArgParser& parser() {
+  static const cli::ArgParser p({
+      {"root", "DIR", "the sequence: a folder of frames (required), e.g. `mlg_stereo scenes --frames 100` output's scene_000"},
+      {"dataset", "KIND", "its layout: middeval3 (default) | sequence | kitti2012 | kitti2015 | ... (as eval)"},
+      {"pairs", "LIST", "comma-separated frame names (default: all, in name order)"},
+      {"limit", "N", "the first N frames only"},
+      {"backend", "LIST", "backends played one after the other (default mlg,sgbm)"},
+      {"model", "FILE", "mlg weights (default: the shipped model)"},
+      {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
+      {"rate", "HZ", "frame rate of the stream (default 10)"},
+      {"iters", "N", "mlg iterations, 1..64 (default: the node's launch default, " +
+                         std::to_string(live_camera::kIterations) + ")"},
+      cli::refinement_option(),
+      {"max-disp", "D", "disparity range in input px (default " + std::to_string(live_camera::kMaxDisparity) + ")"},
+      {"scale", "S", "matching scale, or auto (default: the node's launch default, " +
+                         std::to_string(live_camera::kInputScale).substr(0, 4) + ")"},
+      {"budget-ms", "MS", "latency budget per frame for the iterations, 0 = none (default 0)"},
+      {"convergence", "PX", "stop iterating when the mean update is below this, input px, 0 = never (default 0.1)"},
+      {"no-warm-start", "", "every frame starts cold"},
+      {"alone", "", "also match every processed frame cold on its own and compare its accuracy (untimed)"},
+      {"out", "DIR", "write summary.md and BACKEND_frames.csv (one row per processed frame)"},
+      {"device", "DEV", "cpu (default) | cuda | cuda:N"},
+      {"precision", "P", "fp32 (default) | fp16 | bf16"},
+      {"threads", "N", "CPU threads, 0 = all cores (default)"},
+      {"help", "", "show this help"},
+  });
+  return p;
+}
+
+std::string usage() {
+  return "usage: mlg_stereo stream --root DIR [--rate HZ] [--backend mlg,sgbm] [options]\n\n"
+         "Plays the frames at --rate as a live camera: frame i arrives at i/rate s, the matcher takes the newest\n"
+         "arrived frame whenever it is free (others are dropped, as the node drops them). Per backend: output rate,\n"
+         "latency from arrival to result (p50, p90, max), warm starts, iterations, and per-frame accuracy: bad-2 and\n"
+         "EPE over ground-truth pixels (holes as errors), or the photometric error without ground truth; the\n"
+         "first and last tenth of the processed frames show drift. --alone compares each frame with the same frame\n"
+         "matched cold on its own.\n";
+}
+
+struct StreamSettings {
+  StereoDatasetKind kind = StereoDatasetKind::MiddEval3;
+  std::string root, out;
+  std::vector<std::string> backends, pairs;
+  int64_t limit = -1;
+  MatcherSpec spec;
+  MatchOptions options;
+  double scale = live_camera::kInputScale;
+  double rate = 10;
+  StreamOptions stream;
+  bool alone = false;
+};
+
+StreamSettings read_settings(const cli::ParsedArgs& a) {
+  if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
+  a.require({"root"});
+  StreamSettings s;
+  try {
+    s.kind = parse_stereo_dataset_kind(a.value("dataset", "middeval3"));
+  } catch (const std::invalid_argument& e) {
+    throw ValueError(std::string("--dataset: ") + e.what());
+  }
+  s.root = a.value("root");
+  s.out = a.value("out");
+  s.backends = split_list(a.value("backend", "mlg,sgbm"), ',');
+  for (const auto& b : s.backends) {
+    const auto& known = matcher_backends();
+    if (std::find(known.begin(), known.end(), b) == known.end())
+      throw ValueError("--backend: unknown backend '" + b + "' (allowed: " + matcher_backends_text() + ")");
+  }
+  if (s.backends.empty()) throw ValueError("--backend: no backend named");
+  s.pairs = split_list(a.value("pairs"), ',');
+  s.limit = a.int_value("limit", -1, 1, 1000000);
+  if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
+  s.spec.model = a.value("model");
+  s.spec.config = a.value("config");
+  s.spec.device = cli::device_value(a);
+  s.spec.precision = cli::precision_value(a, s.spec.device);
+  s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
+  s.options.iterations = a.int_value("iters", live_camera::kIterations, ranges::kMinIterations, ranges::kMaxIterations);
+  s.options.refinement_radius = cli::refinement_value(a);
+  s.options.max_disparity =
+      a.int_value("max-disp", live_camera::kMaxDisparity, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
+  s.options.time_budget_ms = a.double_value("budget-ms", 0);
+  if (!(s.options.time_budget_ms >= 0)) throw ValueError("--budget-ms must be >= 0");
+  if (a.has("scale")) s.scale = cli::parse_scale(a, "scale");
+  s.rate = a.double_value("rate", 10);
+  if (!(s.rate > 0 && s.rate <= 1000)) throw ValueError("--rate must be in (0, 1000] Hz");
+  s.stream.warm_start = !a.flag("no-warm-start");
+  s.stream.convergence_px = a.double_value("convergence", live_camera::kConvergencePx);
+  if (!(s.stream.convergence_px >= 0)) throw ValueError("--convergence must be >= 0");
+  s.alone = a.flag("alone");
+  return s;
+}
+
+std::vector<StereoDatasetSample> read_frames(const StreamSettings& s) {
+  auto entries = list_stereo_dataset(s.kind, s.root);
+  if (!s.pairs.empty()) {
+    std::vector<StereoDatasetEntry> chosen;
+    for (const auto& want : s.pairs) {
+      const auto it = std::find_if(entries.begin(), entries.end(), [&](const auto& e) { return e.name == want; });
+      if (it == entries.end()) throw ValueError("--pairs: no frame '" + want + "' in " + s.root);
+      chosen.push_back(*it);
+    }
+    entries = chosen;
+  }
+  if (s.limit > 0 && static_cast<int64_t>(entries.size()) > s.limit) entries.resize(static_cast<size_t>(s.limit));
+  std::vector<StereoDatasetSample> frames;
+  for (const auto& e : entries) frames.push_back(read_stereo_sample(e));
+  return frames;
+}
+
+// One frame the matcher delivered.
+struct Output {
+  size_t frame = 0;
+  double latency_ms = 0, match_ms = 0;
+  bool warm = false;
+  std::string cold_reason;
+  int iterations = 0;
+  double last_update_px = NAN;  // the last iteration's mean update (input px), when convergence was measured
+  cv::Mat disparity;
+  double bad_2 = NAN, epe = NAN, photometric = NAN, bad_2_alone = NAN;
+};
+
+struct Played {
+  std::vector<Output> outputs;
+  double duration_s = 0;
+};
+
+double ms_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+// The real-time playback: the matcher is busy while it matches; frames that arrive meanwhile wait in a slot
+// of one, the newest replacing the older.
+Played play(StereoMatcher& matcher, StereoStream& stream, const std::vector<StereoDatasetSample>& frames,
+            const StreamSettings& s) {
+  Played played;
+  const auto start = Clock::now();
+  const auto arrival = [&](size_t i) {
+    return start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(i / s.rate));
+  };
+  size_t next = 0;  // the first frame not yet taken or dropped
+  while (next < frames.size()) {
+    const double elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
+    const auto newest = std::min(frames.size() - 1, static_cast<size_t>(std::floor(elapsed_s * s.rate + 1e-9)));
+    if (newest < next) {
+      std::this_thread::sleep_until(arrival(next));
+      continue;
+    }
+    const auto& f = frames[newest];
+    const auto begin = Clock::now();
+    StreamStep step = stream.match(matcher, f.left, f.right, newest / s.rate, "", s.options, s.scale);
+    const auto end = Clock::now();
+    Output o;
+    o.frame = newest;
+    o.latency_ms = ms_between(arrival(newest), end);
+    o.match_ms = ms_between(begin, end);
+    o.warm = step.warm;
+    o.cold_reason = step.cold_reason;
+    o.iterations = step.match.result.iterations_used;
+    if (step.match.result.last_update_px >= 0) o.last_update_px = step.match.result.last_update_px;
+    o.disparity = step.match.result.disparity;
+    played.outputs.push_back(std::move(o));
+    next = newest + 1;
+  }
+  played.duration_s = std::max(frames.size() / s.rate, std::chrono::duration<double>(Clock::now() - start).count());
+  return played;
+}
+
+torch::Tensor tensor_of(const cv::Mat& m) {
+  cv::Mat f;
+  m.convertTo(f, CV_32F);
+  return torch::from_blob(f.data, {f.rows, f.cols}, torch::kFloat).clone();
+}
+
+// bad-2 (%) and EPE over every ground-truth pixel, holes as errors; or the photometric error without truth.
+void score(const StereoDatasetSample& f, const cv::Mat& disparity, double* bad_2, double* epe, double* photometric) {
+  if (!f.disparity.empty()) {
+    const auto gt = tensor_of(f.disparity);
+    const auto m = compute_metrics(tensor_of(disparity), gt, torch::isfinite(gt));
+    *bad_2 = m.bad_2;
+    *epe = m.epe;
+    return;
+  }
+  const auto d = tensor_of(disparity);
+  *photometric = photometric_metrics(tensor_of(to_grey8(f.left)), tensor_of(to_grey8(f.right)), d,
+                                     torch::full_like(d, NAN))
+                     .photometric_error;
+}
+
+void score_outputs(StereoMatcher& matcher, const std::vector<StereoDatasetSample>& frames, const StreamSettings& s,
+                   bool alone, std::vector<Output>& outputs) {
+  StreamOptions cold = s.stream;
+  cold.warm_start = false;
+  StereoStream single(cold);
+  for (auto& o : outputs) {
+    const auto& f = frames[o.frame];
+    score(f, o.disparity, &o.bad_2, &o.epe, &o.photometric);
+    if (!alone || f.disparity.empty()) continue;
+    const auto step = single.match(matcher, f.left, f.right, 0, "", s.options, s.scale);
+    double epe = 0, photometric = 0;
+    score(f, step.match.result.disparity, &o.bad_2_alone, &epe, &photometric);
+  }
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const auto i = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
+  return v[std::min(i, v.size() - 1)];
+}
+
+double mean_of(const std::vector<Output>& outs, double Output::*field, size_t from, size_t to) {
+  double sum = 0;
+  size_t n = 0;
+  for (size_t i = from; i < to && i < outs.size(); ++i) {
+    if (std::isfinite(outs[i].*field)) sum += outs[i].*field, ++n;
+  }
+  return n ? sum / static_cast<double>(n) : NAN;
+}
+
+std::string fixed(double v, int digits) {
+  if (!std::isfinite(v)) return "-";
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(digits) << v;
+  return o.str();
+}
+
+// One row of the summary table.
+std::string summary_row(const std::string& name, size_t frames, const Played& p, bool truth) {
+  const auto& o = p.outputs;
+  std::vector<double> latency;
+  size_t warm = 0;
+  double iterations = 0, worst_ratio = NAN;
+  size_t over = 0;
+  for (const auto& out : o) {
+    latency.push_back(out.latency_ms);
+    warm += out.warm ? 1 : 0;
+    iterations += out.iterations;
+    if (std::isfinite(out.bad_2_alone)) {
+      const double ratio = out.bad_2 / std::max(out.bad_2_alone, 1e-9);
+      worst_ratio = std::isfinite(worst_ratio) ? std::max(worst_ratio, ratio) : ratio;
+      over += ratio > 1.1 ? 1 : 0;
+    }
+  }
+  const size_t tenth = std::max<size_t>(1, o.size() / 10);
+  const auto measure = truth ? &Output::bad_2 : &Output::photometric;
+  std::ostringstream row;
+  row << "| " << name << " | " << frames << " | " << o.size() << " | " << fixed(o.size() / p.duration_s, 2) << " | "
+      << fixed(percentile(latency, 0.5), 0) << " / " << fixed(percentile(latency, 0.9), 0) << " / "
+      << fixed(percentile(latency, 1.0), 0) << " | " << (o.empty() ? 0 : 100 * warm / o.size()) << " | "
+      << fixed(o.empty() ? NAN : iterations / o.size(), 1) << " | " << fixed(mean_of(o, measure, 0, o.size()), 2)
+      << " | " << fixed(mean_of(o, &Output::bad_2_alone, 0, o.size()), 2) << " | " << fixed(worst_ratio, 2) << " ("
+      << over << ") | " << fixed(mean_of(o, measure, 0, tenth), 2) << " / "
+      << fixed(mean_of(o, measure, o.size() - tenth, o.size()), 2) << " |\n";
+  return row.str();
+}
+
+void write_frames_csv(const fs::path& path, const Played& p) {
+  std::ofstream csv(path);
+  csv << "frame,latency_ms,match_ms,warm,cold_reason,iterations,last_update_px,bad_2,epe,photometric_error,bad_2_alone\n";
+  for (const auto& o : p.outputs) {
+    csv << o.frame << "," << fixed(o.latency_ms, 1) << "," << fixed(o.match_ms, 1) << "," << (o.warm ? 1 : 0) << ",\""
+        << o.cold_reason << "\"," << o.iterations << "," << fixed(o.last_update_px, 3) << "," << fixed(o.bad_2, 3) << "," << fixed(o.epe, 3) << ","
+        << fixed(o.photometric, 3) << "," << fixed(o.bad_2_alone, 3) << "\n";
+  }
+}
+
+int run(const StreamSettings& s) {
+  const auto frames = read_frames(s);
+  if (frames.empty()) throw std::runtime_error("no frames in " + s.root);
+  const bool truth = !frames.front().disparity.empty();
+  std::ostringstream md;
+  md << "# stream " << s.root << ": " << frames.size() << " frames at " << s.rate << " Hz, range " << s.options.max_disparity
+     << " px, scale " << (s.scale == kAutomaticScale ? std::string("auto") : fixed(s.scale, 3)) << ", mlg "
+     << s.options.iterations << " iterations (convergence " << s.stream.convergence_px << " px, budget "
+     << s.options.time_budget_ms << " ms), warm start " << (s.stream.warm_start ? "on" : "off") << "\n\n"
+     << "| backend | frames | outputs | rate Hz | latency p50 / p90 / max ms | warm % | iterations | "
+     << (truth ? "bad-2 %" : "photometric error") << " | bad-2 alone % | worst ratio to alone (> 1.1) | first / last tenth |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& backend : s.backends) {
+    MatcherSpec spec = s.spec;
+    spec.backend = backend;
+    if (backend == "sgbm") spec.model.clear();
+    if (backend != "mlg") spec.config.clear();
+    auto matcher = create_matcher(spec);
+    StereoStream stream(s.stream);
+    // One untimed frame first: the first pass allocates and checks operators, as a node's warm-up does.
+    match_input_range(*matcher, frames.front().left, frames.front().right, s.options, s.scale);
+    std::cerr << "playing " << frames.size() << " frames through " << matcher->name() << "\n";
+    Played played = play(*matcher, stream, frames, s);
+    score_outputs(*matcher, frames, s, s.alone && backend != "sgbm", played.outputs);
+    md << summary_row(backend, frames.size(), played, truth);
+    if (!s.out.empty()) {
+      fs::create_directories(s.out);
+      write_frames_csv(fs::path(s.out) / (backend + "_frames.csv"), played);
+    }
+  }
+  std::cout << md.str();
+  if (!s.out.empty()) std::ofstream(fs::path(s.out) / "summary.md") << md.str();
+  return 0;
+}
+
+}  // namespace
+
+int run_stream_command(int argc, char** argv) {
+  return cli::run_command("stream", parser(), usage(), argc, argv,
+                          [](const cli::ParsedArgs& a) { return run(read_settings(a)); });
+}
+
+}  // namespace mlg_stereo

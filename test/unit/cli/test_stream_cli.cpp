@@ -1,0 +1,103 @@
+// `mlg_stereo scenes --frames` (a moving camera), `stream` (a sequence played as a live camera) and
+// `eval --warm-start`, end to end on a tiny generated sequence.
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "cli_test_support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+class StreamCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("mlg_stereo_stream_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    // 12 frames of 160x96, pan 2 px and sideways 0.02 baselines a frame.
+    scenes_ = run_cli("scenes --out " + (dir_ / "seq").string() +
+                      " --count 1 --size 160x96 --max-disp 24 --seed 7 --frames 12 --pan 2 --lateral 0.02");
+  }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  static std::string sequence() { return (dir_ / "seq" / "scene_000").string(); }
+  static inline fs::path dir_;
+  static inline CliResult scenes_;
+};
+
+std::vector<std::string> lines_of(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> out;
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+TEST_F(StreamCli, ScenesWriteTheFramesOfAMovingCamera) {
+  ASSERT_EQ(scenes_.code, 0) << scenes_.output;
+  EXPECT_NE(scenes_.output.find("12 frames each"), std::string::npos) << scenes_.output;
+  for (const char* f : {"frame_0000/im0.png", "frame_0011/disp0GT.pfm", "frame_0011/calib.txt"})
+    EXPECT_TRUE(fs::exists(sequence() + "/" + f)) << f;
+  EXPECT_EQ(run_cli("scenes --out " + (dir_ / "x").string() + " --pan 3").code, 2);  // --pan needs --frames
+}
+
+TEST_F(StreamCli, StreamPlaysAtTheRateDropsWhatItCannotTakeAndScoresEachOutput) {
+  ASSERT_EQ(scenes_.code, 0) << scenes_.output;
+  const auto out = (dir_ / "stream").string();
+  // Random weights (plumbing): at 200 Hz the network cannot keep up, so frames are dropped; SGBM takes most.
+  const auto r = run_cli("stream --root " + sequence() + " --config tiny --rate 200 --scale 1 --max-disp 32 "
+                         "--iters 2 --alone --out " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("| mlg | 12 |"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("| sgbm | 12 |"), std::string::npos) << r.output;
+  const auto rows = lines_of(out + "/mlg_frames.csv");
+  ASSERT_GE(rows.size(), 3u) << "header and at least two outputs";
+  EXPECT_LT(rows.size(), 13u) << "a 200 Hz stream of a network on the CPU drops frames";
+  EXPECT_EQ(rows[0].rfind("frame,latency_ms,match_ms,warm,cold_reason,iterations", 0), 0u) << rows[0];
+  EXPECT_NE(rows[1].find("first frame"), std::string::npos) << rows[1];
+  // Frames are taken in order, never twice; later ones start warm (a 5 ms gap at 200 Hz is continuous).
+  long previous = -1;
+  int warm = 0;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    const long frame = std::stol(rows[i].substr(0, rows[i].find(',')));
+    EXPECT_GT(frame, previous) << rows[i];
+    previous = frame;
+    warm += rows[i].find(",1,\"\",") != std::string::npos ? 1 : 0;
+  }
+  EXPECT_EQ(warm, static_cast<int>(rows.size()) - 2) << "every output after the first is warm";
+  EXPECT_TRUE(fs::exists(out + "/summary.md"));
+  // Cold on request: no output starts warm.
+  const auto cold = run_cli("stream --root " + sequence() + " --backend mlg --config tiny --rate 200 --scale 1 "
+                            "--max-disp 32 --iters 1 --no-warm-start --out " + out + "_cold");
+  ASSERT_EQ(cold.code, 0) << cold.output;
+  for (const auto& row : lines_of(out + "_cold/mlg_frames.csv"))
+    EXPECT_EQ(row.find(",1,\"\","), std::string::npos) << row;
+}
+
+TEST_F(StreamCli, BadValuesAreRefusedNamingTheOption) {
+  auto r = run_cli("stream --root " + sequence() + " --rate 0");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("--rate"), std::string::npos) << r.output;
+  r = run_cli("stream --root " + (dir_ / "nowhere").string() + " --backend sgbm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("nowhere"), std::string::npos) << r.output;
+  EXPECT_EQ(run_cli("stream --rate 10").code, 2);  // --root missing
+}
+
+TEST_F(StreamCli, EvalWarmStartTreatsThePairsAsOneStream) {
+  ASSERT_EQ(scenes_.code, 0) << scenes_.output;
+  const auto r = run_cli("eval --dataset middeval3 --root " + sequence() + " --backend mlg --config tiny --iters 1 "
+                         "--max-disp 32 --limit 3 --warm-start");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("frame_0000: cold (first frame)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("frame_0001: warm"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("frame_0002: warm"), std::string::npos) << r.output;
+}
+
+}  // namespace
