@@ -21,13 +21,15 @@
   <arg name="depth_encoding" default="32FC1"/>         <!-- 32FC1 metres (NaN) | 16UC1 millimetres (0) -->
   <!-- Initial dynamic reconfigure values (rqt_reconfigure changes them at run time). -->
   <!-- Live-camera defaults: a 640x480 stream at 10 Hz gets 2 Hz or more on two CPU cores (docs/performance.md,
-       "A live camera"); input_scale 0, iterations 32, warm_start false is the offline quality of `mlg_stereo infer`. -->
-  <arg name="iterations" default="8"/>                 <!-- at most; convergence_px may stop earlier -->
-  <arg name="warm_start" default="true"/>              <!-- start from the previous frame's result -->
+       "A live camera"); input_scale:=0 iterations:=32 gives the offline quality of `mlg_stereo infer`. -->
+  <arg name="iterations" default="5"/>                 <!-- at most; convergence_px may stop earlier -->
+  <arg name="warm_start" default="false"/>             <!-- start from the previous frame's result (costs accuracy with the shipped weights) -->
   <arg name="convergence_px" default="0.1"/>           <!-- stop iterating below this mean update, px; 0 = never -->
   <arg name="refinement_radius" default="6"/>         <!-- mlg: full-resolution refinement band, px; 0 = off -->
   <arg name="max_disparity" default="256"/>           <!-- input-image pixels, as stereo_image_proc's range -->
-  <arg name="input_scale" default="0.5"/>             <!-- 0 = auto: the range fits the model's trained one -->
+  <!-- 0 = auto: the range fits the model's trained one. The network at half scale (a live camera's rate); SGBM
+       at the input's, as stereo_image_proc. -->
+  <arg name="input_scale" default="$(eval 0.5 if backend == 'mlg' else 0.0)"/>
   <arg name="point_cloud_decimation" default="1"/>
   <arg name="points_max_rate" default="0.0"/>
   <arg name="manager" default="stereo_depth_manager"/> <!-- an existing manager when start_manager is false -->

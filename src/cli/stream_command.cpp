@@ -46,11 +46,12 @@ const cli::ArgParser& parser() {
                          std::to_string(live_camera::kIterations) + ")"},
       cli::refinement_option(),
       {"max-disp", "D", "disparity range in input px (default " + std::to_string(live_camera::kMaxDisparity) + ")"},
-      {"scale", "S", "matching scale, or auto (default: the node's launch default, " +
-                         std::to_string(live_camera::kInputScale).substr(0, 4) + ")"},
+      {"scale", "S", "matching scale of every backend, or auto (default: as stereo_depth.launch, " +
+                         std::to_string(live_camera::kInputScale).substr(0, 4) + " for mlg, auto for the others)"},
       {"budget-ms", "MS", "latency budget per frame for the iterations, 0 = none (default 0)"},
       {"convergence", "PX", "stop iterating when the mean update is below this, input px, 0 = never (default 0.1)"},
-      {"no-warm-start", "", "every frame starts cold"},
+      {"warm-start", "", "start each frame from the previous one's result while the stream is continuous (the "
+                         "node's warm_start; default off, as the node)"},
       {"alone", "", "also match every processed frame cold on its own and compare its accuracy (untimed)"},
       {"out", "DIR", "write summary.md and BACKEND_frames.csv (one row per processed frame)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
@@ -78,7 +79,8 @@ struct StreamSettings {
   int64_t limit = -1;
   MatcherSpec spec;
   MatchOptions options;
-  double scale = live_camera::kInputScale;
+  double scale = live_camera::kInputScale;  // the mlg backend's; without --scale SGBM runs at the input's, as in the node
+  bool scale_given = false;
   double rate = 10;
   StreamOptions stream;
   bool alone = false;
@@ -116,10 +118,11 @@ StreamSettings read_settings(const cli::ParsedArgs& a) {
       a.int_value("max-disp", live_camera::kMaxDisparity, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.options.time_budget_ms = a.double_value("budget-ms", 0);
   if (!(s.options.time_budget_ms >= 0)) throw ValueError("--budget-ms must be >= 0");
-  if (a.has("scale")) s.scale = cli::parse_scale(a, "scale");
+  s.scale_given = a.has("scale");
+  if (s.scale_given) s.scale = cli::parse_scale(a, "scale");
   s.rate = a.double_value("rate", 10);
   if (!(s.rate > 0 && s.rate <= 1000)) throw ValueError("--rate must be in (0, 1000] Hz");
-  s.stream.warm_start = !a.flag("no-warm-start");
+  s.stream.warm_start = a.flag("warm-start");
   s.stream.convergence_px = a.double_value("convergence", live_camera::kConvergencePx);
   if (!(s.stream.convergence_px >= 0)) throw ValueError("--convergence must be >= 0");
   s.alone = a.flag("alone");
@@ -306,13 +309,16 @@ int run(const StreamSettings& s) {
   const bool truth = !frames.front().disparity.empty();
   std::ostringstream md;
   md << "# stream " << s.root << ": " << frames.size() << " frames at " << s.rate << " Hz, range " << s.options.max_disparity
-     << " px, scale " << (s.scale == kAutomaticScale ? std::string("auto") : fixed(s.scale, 3)) << ", mlg "
+     << " px, scale " << (s.scale == kAutomaticScale ? std::string("auto") : fixed(s.scale, 3))
+     << (s.scale_given ? "" : " (mlg; the others auto)") << ", mlg "
      << s.options.iterations << " iterations (convergence " << s.stream.convergence_px << " px, budget "
      << s.options.time_budget_ms << " ms), warm start " << (s.stream.warm_start ? "on" : "off") << "\n\n"
      << "| backend | frames | outputs | rate Hz | latency p50 / p90 / max ms | warm % | iterations | "
      << (truth ? "bad-2 %" : "photometric error") << " | bad-2 alone % | worst ratio to alone (> 1.1) | first / last tenth |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& backend : s.backends) {
+    StreamSettings run = s;  // what this backend gets
+    if (!s.scale_given && backend != "mlg") run.scale = kAutomaticScale;
     MatcherSpec spec = s.spec;
     spec.backend = backend;
     if (backend == "sgbm") spec.model.clear();
@@ -320,10 +326,10 @@ int run(const StreamSettings& s) {
     auto matcher = create_matcher(spec);
     StereoStream stream(s.stream);
     // One untimed frame first: the first pass allocates and checks operators, as a node's warm-up does.
-    match_input_range(*matcher, frames.front().left, frames.front().right, s.options, s.scale);
+    match_input_range(*matcher, frames.front().left, frames.front().right, run.options, run.scale);
     std::cerr << "playing " << frames.size() << " frames through " << matcher->name() << "\n";
-    Played played = play(*matcher, stream, frames, s);
-    score_outputs(*matcher, frames, s, s.alone && backend != "sgbm", played.outputs);
+    Played played = play(*matcher, stream, frames, run);
+    score_outputs(*matcher, frames, run, run.alone && backend != "sgbm", played.outputs);
     md << summary_row(backend, frames.size(), played, truth);
     if (!s.out.empty()) {
       fs::create_directories(s.out);

@@ -78,6 +78,9 @@ class MlgPlumbing(unittest.TestCase):
         v = self.diag.wait_for(lambda v, m: v.get('iterations') == '3', 10)
         self.assertIsNotNone(v)
         self.assertEqual(v['iterations used by backend'], '3')
+        # Pairs 5 s apart are no stream: with warm_start on each still starts cold, and diagnostics say why.
+        self.assertEqual(v['warm_start'], 'on', v)
+        self.assertTrue(v['last frame started'].startswith('cold: '), v)
 
         # A latency budget no frame can meet: the refinement stops after its one guaranteed iteration, and
         # the miss is counted; without the budget all configured iterations run again.

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -273,11 +274,13 @@ TEST(FrameSettings, LiveCameraDefaultsAgreeInCfgSettingsAndLaunchFile) {
   EXPECT_EQ(s.iterations, live::kIterations);
   EXPECT_EQ(d.max_disparity, live::kMaxDisparity);
   EXPECT_EQ(s.max_disparity, live::kMaxDisparity);
-  EXPECT_DOUBLE_EQ(d.input_scale, live::kInputScale);
-  EXPECT_DOUBLE_EQ(s.input_scale, live::kInputScale);
+  // Without the launch file the scale stays automatic for every backend (SGBM at full resolution).
+  EXPECT_EQ(d.input_scale, 0.0);
+  EXPECT_EQ(s.input_scale, 0.0);
   EXPECT_DOUBLE_EQ(d.convergence_px, live::kConvergencePx);
   EXPECT_DOUBLE_EQ(s.convergence_px, live::kConvergencePx);
-  EXPECT_EQ(d.warm_start, s.warm_start);
+  EXPECT_EQ(d.warm_start, live::kWarmStart);
+  EXPECT_EQ(s.warm_start, live::kWarmStart);
   // The launch file's <arg name="X" default="V"/>.
   std::ifstream file(std::string(MLG_STEREO_SOURCE_DIR) + "/launch/stereo_depth.launch");
   ASSERT_TRUE(file) << "launch/stereo_depth.launch";
@@ -291,7 +294,10 @@ TEST(FrameSettings, LiveCameraDefaultsAgreeInCfgSettingsAndLaunchFile) {
   };
   EXPECT_EQ(std::stoi(arg_default("iterations")), live::kIterations);
   EXPECT_EQ(std::stoi(arg_default("max_disparity")), live::kMaxDisparity);
-  EXPECT_DOUBLE_EQ(std::stod(arg_default("input_scale")), live::kInputScale);
+  // The network at the live scale, SGBM at the input's (roslaunch's $(eval)).
+  char expected[80];
+  std::snprintf(expected, sizeof(expected), "$(eval %.1f if backend == 'mlg' else 0.0)", live::kInputScale);
+  EXPECT_EQ(arg_default("input_scale"), expected);
   EXPECT_DOUBLE_EQ(std::stod(arg_default("convergence_px")), live::kConvergencePx);
   EXPECT_EQ(arg_default("warm_start"), d.warm_start ? "true" : "false");
 }

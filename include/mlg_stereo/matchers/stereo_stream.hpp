@@ -16,10 +16,13 @@ namespace mlg_stereo {
 // them; a test compares): chosen so that a 640x480 stream at 10 Hz gets 2 Hz or more of disparity on two
 // CPU cores (docs/performance.md, "A live camera"). `mlg_stereo stream` plays sequences with them.
 namespace live_camera {
-constexpr int kIterations = 8;
+constexpr int kIterations = 5;
 constexpr int kMaxDisparity = 256;       // input px
-constexpr double kInputScale = 0.5;
+constexpr double kInputScale = 0.5;      // the mlg backend's; SGBM keeps the input's
 constexpr double kConvergencePx = 0.1;   // input px
+// Off: with the shipped weights a warm start costs accuracy (docs/performance.md, "A live camera"): the
+// network refines its own previous output further than it was trained to and drifts.
+constexpr bool kWarmStart = false;
 }  // namespace live_camera
 
 struct StreamOptions {

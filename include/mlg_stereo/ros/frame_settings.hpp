@@ -15,14 +15,14 @@ struct FrameSettings {
   int iterations = live_camera::kIterations;  // refinement iterations of iterative matchers, 1..64
   int refinement_radius = ranges::kDefaultRefinementRadius;          // mlg: band of the full-resolution refinement, matched px, 0..16, 0 = off
   int max_disparity = 256;            // search range in input-image pixels, [16, 3072]
-  double input_scale = live_camera::kInputScale;  // resize before matching, [0.1, 1], or 0 = automatic
+  double input_scale = 0.0;           // resize before matching, [0.1, 1], or 0 = automatic (kAutomaticScale)
   double min_depth = 0.0;             // metres
   double max_depth = 1000.0;          // metres
   double confidence_threshold = 0.0;  // [0, 1]
   int point_cloud_decimation = 1;     // >= 1
   double points_max_rate = 0.0;       // Hz, 0 = every frame
   double max_latency_ms = 0.0;        // per-frame budget from arrival to publication, 0 = off
-  bool warm_start = true;             // start from the previous frame's result while the stream is continuous
+  bool warm_start = live_camera::kWarmStart;  // start from the previous frame's result while the stream is continuous
   double convergence_px = live_camera::kConvergencePx;  // stop iterating below this mean update, input px, 0 = never
 };
 

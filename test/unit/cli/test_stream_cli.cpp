@@ -52,7 +52,7 @@ TEST_F(StreamCli, StreamPlaysAtTheRateDropsWhatItCannotTakeAndScoresEachOutput) 
   const auto out = (dir_ / "stream").string();
   // Random weights (plumbing): at 200 Hz the network cannot keep up, so frames are dropped; SGBM takes most.
   const auto r = run_cli("stream --root " + sequence() + " --config tiny --rate 200 --scale 1 --max-disp 32 "
-                         "--iters 2 --alone --out " + out);
+                         "--iters 2 --alone --warm-start --out " + out);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("| mlg | 12 |"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("| sgbm | 12 |"), std::string::npos) << r.output;
@@ -72,9 +72,9 @@ TEST_F(StreamCli, StreamPlaysAtTheRateDropsWhatItCannotTakeAndScoresEachOutput) 
   }
   EXPECT_EQ(warm, static_cast<int>(rows.size()) - 2) << "every output after the first is warm";
   EXPECT_TRUE(fs::exists(out + "/summary.md"));
-  // Cold on request: no output starts warm.
+  // Cold by default (the node's default): no output starts warm.
   const auto cold = run_cli("stream --root " + sequence() + " --backend mlg --config tiny --rate 200 --scale 1 "
-                            "--max-disp 32 --iters 1 --no-warm-start --out " + out + "_cold");
+                            "--max-disp 32 --iters 1 --out " + out + "_cold");
   ASSERT_EQ(cold.code, 0) << cold.output;
   for (const auto& row : lines_of(out + "_cold/mlg_frames.csv"))
     EXPECT_EQ(row.find(",1,\"\","), std::string::npos) << row;
