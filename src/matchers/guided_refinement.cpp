@@ -291,7 +291,10 @@ GuidedRefinement refine_in_band(const cv::Mat& left, const cv::Mat& right, const
   if (options.radius == 0) return out;
   const int W = left.cols, H = left.rows;
   const auto band = detail::band_around(estimate, options);
-  const auto& S = aggregated_costs(detail::census_7x7(left), detail::census_7x7(right), band, W, H, options);
+  // Named, not temporaries: the costs live in the thread's workspace, and g++ 14 warns of a dangling
+  // reference when a reference-returning call takes temporaries.
+  const auto census_left = detail::census_7x7(left), census_right = detail::census_7x7(right);
+  const auto& S = aggregated_costs(census_left, census_right, band, W, H, options);
   for (int y = 0; y < H; ++y) {
     float* d = out.disparity.ptr<float>(y);
     uint8_t* m = out.refined.ptr<uint8_t>(y);
