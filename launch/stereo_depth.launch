@@ -12,7 +12,7 @@
   <arg name="backend" default="mlg"/>                  <!-- mlg | sgbm | torchscript -->
   <arg name="config" default=""/>                      <!-- mlg random-weights configuration (tests) -->
   <arg name="device" default="cpu"/>                   <!-- cpu | cuda | cuda:N -->
-  <arg name="precision" default="fp32"/>               <!-- fp32 | fp16 | bf16 -->
+  <arg name="precision" default="auto"/>               <!-- auto (bf16 features on AVX512-BF16 CPUs) | fp32 | fp16 | bf16 -->
   <arg name="num_threads" default="0"/>                <!-- 0 = all cores -->
   <arg name="approximate_sync" default="false"/>       <!-- false: ExactTime (identical stamps) -->
   <arg name="approximate_sync_max_interval" default="0.0"/>
@@ -26,6 +26,7 @@
   <arg name="warm_start" default="false"/>             <!-- start from the previous frame's result (costs accuracy with the shipped weights) -->
   <arg name="convergence_px" default="0.1"/>           <!-- stop iterating below this mean update, px; 0 = never -->
   <arg name="refinement_radius" default="6"/>         <!-- mlg: full-resolution refinement band, px; 0 = off -->
+  <arg name="sgbm_fusion" default="true"/>             <!-- mlg: SGBM's disparity where it answers and matches clearly better -->
   <arg name="max_disparity" default="256"/>           <!-- input-image pixels, as stereo_image_proc's range -->
   <!-- 0 = auto: the range fits the model's trained one. The network at half scale (a live camera's rate); SGBM
        at the input's, as stereo_image_proc. -->
@@ -64,6 +65,7 @@
       <param name="depth_encoding" value="$(arg depth_encoding)"/>
       <param name="iterations" value="$(arg iterations)"/>
       <param name="refinement_radius" value="$(arg refinement_radius)"/>
+      <param name="sgbm_fusion" value="$(arg sgbm_fusion)"/>
       <param name="max_disparity" value="$(arg max_disparity)"/>
       <param name="input_scale" value="$(arg input_scale)"/>
       <param name="warm_start" value="$(arg warm_start)"/>

@@ -124,12 +124,15 @@ std::string precision_value_of(const std::string& p, const std::string& device) 
   if (std::find(names.begin(), names.end(), p) == names.end()) {
     throw ValueError("--precision: unknown value '" + p + "' (allowed: " + precision_names_text() + ")");
   }
-  if (p != "fp32" && device == "cpu") throw ValueError("--precision " + p + " needs --device cuda (the CPU runs fp32)");
+  if (p == "bf16" && device == "cpu" && !cpu_runs_bf16()) {
+    throw ValueError("--precision bf16 needs --device cuda or a CPU with AVX512-BF16 (this one runs fp32)");
+  }
+  if (p == "fp16" && device == "cpu") throw ValueError("--precision fp16 needs --device cuda (the CPU runs fp32)");
   return p;
 }
 
 std::string precision_value(const ParsedArgs& a, const std::string& device) {
-  return precision_value_of(a.value("precision", "fp32"), device);
+  return precision_value_of(a.value("precision", "auto"), device);
 }
 
 OptionSpec iterations_option() {
@@ -144,6 +147,19 @@ OptionSpec refinement_option() {
           "refines it in, 0 = off, " + range_text(0, ranges::kMaxRefinementRadius) + " (default " +
               std::to_string(ranges::kDefaultRefinementRadius) + ")"};
 }
+
+OptionSpec precision_option() {
+  return {"precision", "P",
+          "auto (default: mlg's feature network in bf16 on CPUs with AVX512-BF16, fp32 elsewhere) | fp32 | fp16 | bf16"};
+}
+
+OptionSpec sgbm_fusion_option() {
+  return {"no-sgbm-fusion", "",
+          "mlg: keep the network's disparity everywhere (default: where SGBM answers at the same range and its "
+          "census cost is clearly lower, take SGBM's)"};
+}
+
+bool sgbm_fusion_value(const ParsedArgs& a) { return !a.flag("no-sgbm-fusion"); }
 
 int iterations_value(const ParsedArgs& a) {
   return a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);

@@ -2,6 +2,7 @@
 // on the same frames in the same process, so that a figure means something on a noisy machine.
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -12,13 +13,16 @@
 #include <vector>
 
 #include "mlg_stereo/common/compute_options.hpp"
+#include "mlg_stereo/common/cpu_autocast.hpp"
 #include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/cli/args.hpp"
 #include "mlg_stereo/cli/commands.hpp"
+#include "kernel_bench.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/model_config.hpp"
+#include "mlg_stereo/network/ops/channels_last.hpp"
 #include "mlg_stereo/network/stage_timer.hpp"
 #include "mlg_stereo/training/scene_generator.hpp"
 #ifdef MLG_STEREO_HAVE_OPENCV
@@ -26,6 +30,8 @@
 
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/matchers/guided_refinement.hpp"
+#include "mlg_stereo/matchers/sgbm_fusion.hpp"
+#include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #endif
 #ifdef MLG_STEREO_HAVE_CUDA
@@ -49,14 +55,20 @@ const cli::ArgParser& parser() {
       {"refine", "R", "the mlg backend's refinement band, matched px, " + cli::range_text(0, ranges::kMaxRefinementRadius) +
                           ", 0 = off (default " + std::to_string(ranges::kDefaultRefinementRadius) +
                           "; timed as the stage 'refinement'; builds without OpenCV have none)"},
+      {"no-sgbm-fusion", "", "leave out the mlg backend's SGBM fusion (default: timed as the stage 'sgbm_fusion', "
+                             "SGBM at --max-disp included; builds without OpenCV have none)"},
       {"max-disp", "D", "network disparity range, " + cli::network_disparity_help() + " (default 192)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
-      {"precision", "P", "fp32 | fp16 | bf16 (repeatable; default fp32)", true},
+      {"precision", "P", "auto | fp32 | fp16 | bf16 (repeatable; default auto: bf16 feature network on CPUs with "
+                            "AVX512-BF16, fp32 elsewhere)", true},
       {"runs", "N", "timed runs per case, after one warm-up (default 3)"},
       {"threads", "N", "CPU threads (default: all cores)"},
       {"left", "FILE", "real left image, resized to each size (needs OpenCV)"},
       {"right", "FILE", "real right image"},
       {"no-sgbm", "", "skip the SGBM comparison"},
+      {"kernels", "", "also time the operator kinds the network spends its time in (3x3 convolutions, matrix "
+                      "products, 3-D convolutions at the shipped model's 640x480 shapes) in fp32 and bf16 (where the "
+                      "CPU runs it), default and channels-last order: achieved GFLOP/s"},
       {"json", "FILE", "also write the results as JSON"},
       {"help", "", "show this help"},
   });
@@ -72,13 +84,14 @@ std::string usage() {
 
 struct Case {
   int64_t width = 640, height = 480, iterations = 8;
-  std::string precision = "fp32";
+  std::string precision = "auto";
 };
 
 struct CaseResult {
   Case c;
   std::map<std::string, double> stages_ms;  // median per stage
   double total_ms = 0, sgbm_ms = -1, peak_memory_mb = -1;
+  std::string ran;  // what --precision ran as (common/cpu_autocast.hpp precision_ran)
 };
 
 struct BenchSettings {
@@ -88,6 +101,8 @@ struct BenchSettings {
   int threads = 0;
   int refinement_radius = ranges::kDefaultRefinementRadius;
   bool sgbm = true;
+  bool sgbm_fusion = true;
+  bool kernels = false;  // --kernels
 };
 
 BenchSettings read_settings(const cli::ParsedArgs& a) {
@@ -106,6 +121,8 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   s.refinement_radius = cli::refinement_value(a);
   s.threads = a.int_value("threads", 0, 0, 1024);
   s.sgbm = !a.flag("no-sgbm");
+  s.sgbm_fusion = cli::sgbm_fusion_value(a);
+  s.kernels = a.flag("kernels");
   auto sizes = a.values("size");
   if (sizes.empty()) sizes = {"640x480"};
   std::vector<int64_t> iters;
@@ -121,7 +138,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   }
   if (iters.empty()) iters = {8};
   auto precisions = a.values("precision");
-  if (precisions.empty()) precisions = {"fp32"};
+  if (precisions.empty()) precisions = {"auto"};
   for (const auto& p : precisions) cli::precision_value_of(p, s.device);
   for (const auto& size : sizes) {
     const auto [w, h] = cli::parse_size("size", size, 64, 8192);
@@ -226,23 +243,40 @@ double peak_mb(const torch::Device& device) {
 }
 
 #ifdef MLG_STEREO_HAVE_OPENCV
-// What the mlg backend does after the network (matchers/mlg_matcher.cpp): the band refinement on the CPU,
-// on the grey views it would see (io's to_grey8 of the BGR images).
-void refine(const cv::Mat& left, const cv::Mat& right, const torch::Tensor& disparity, int radius) {
+// What the mlg backend does after the network (matchers/mlg_matcher.cpp), on the CPU, on the grey views it
+// would see (io's to_grey8 of the BGR images): the band refinement, then SGBM and the fusion with it.
+void post_process(const cv::Mat& left, const cv::Mat& right, const torch::Tensor& disparity, const BenchSettings& s,
+                  StageTimer& timer) {
   auto d = disparity.to(torch::kCPU, torch::kFloat32).contiguous();
-  const cv::Mat estimate(left.rows, left.cols, CV_32FC1, d.data_ptr<float>());
-  GuidedRefinementOptions options;
-  options.radius = radius;
-  refine_in_band(left, right, estimate, options);
+  cv::Mat estimate(left.rows, left.cols, CV_32FC1, d.data_ptr<float>());
+  if (s.refinement_radius > 0) {
+    GuidedRefinementOptions options;
+    options.radius = s.refinement_radius;
+    estimate = refine_in_band(left, right, estimate, options).disparity;
+    timer.mark("refinement");
+  }
+  if (!s.sgbm_fusion) return;
+  static const auto sgbm = [] {
+    MatcherSpec spec;
+    spec.backend = "sgbm";
+    return create_sgbm_matcher(spec);
+  }();
+  MatchOptions options;
+  options.max_disparity = static_cast<int>(s.max_disparity);
+  fuse_with_sgbm(left, right, estimate, sgbm->match(left, right, options).disparity);
+  timer.mark("sgbm_fusion");
 }
 #endif
 
 CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, const torch::Device& device) {
   const auto pair = make_pair(s, c.width, c.height);
-  const auto dtype = parse_precision(c.precision, device);
+  const auto precision = parse_precision(c.precision, device);
+  const auto dtype = storage_dtype(precision, device);
   model->to(device, dtype);
+  if (device.is_cpu()) convolutions_to_channels_last(*model);  // as the mlg backend (matchers/mlg_matcher.cpp)
   const auto l = pair.left.to(device, dtype), r = pair.right.to(device, dtype);
-  const RunSettings settings{c.iterations, s.max_disparity, false};
+  RunSettings settings{c.iterations, s.max_disparity, false};
+  settings.bf16_features = uses_cpu_autocast(precision, device);
 #ifdef MLG_STEREO_HAVE_OPENCV
   const cv::Mat grey_left = to_grey8(bgr_of(pair.left)), grey_right = to_grey8(bgr_of(pair.right));
 #endif
@@ -257,16 +291,14 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
     const auto output = model->forward(l, r, settings, &timer);
     timer.mark("upsampling");  // syncs the device for the total
 #ifdef MLG_STEREO_HAVE_OPENCV
-    if (s.refinement_radius > 0) {
-      refine(grey_left, grey_right, output.disparity, s.refinement_radius);
-      timer.mark("refinement");
-    }
+    post_process(grey_left, grey_right, output.disparity, s, timer);
 #endif
     totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
     for (const auto& [k, v] : timer.stages_ms()) stages[k].push_back(v);
   }
   CaseResult out;
   out.c = c;
+  out.ran = precision_ran(precision, device);
   out.peak_memory_mb = peak_mb(device);
   for (const auto& [k, v] : stages) out.stages_ms[k] = median(v);
   out.stages_ms["lgru_per_iteration"] = out.stages_ms["lgru_iterations"] / static_cast<double>(c.iterations);
@@ -278,11 +310,12 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
 const char* const kStageOrder[] = {"backbone_windows",   "backbone_full_image", "fusion_and_heads",
                                    "local_cost_volume",  "initial_disparity",   "global_cost_volume",
                                    "lgru_prepare",       "lgru_iterations",     "lgru_per_iteration",
-                                   "upsampling",         "refinement"};
+                                   "upsampling",         "refinement",          "sgbm_fusion"};
 
 void print_result(const CaseResult& r, const std::string& name, const std::string& device) {
   std::cout << std::fixed << std::setprecision(1) << name << " " << r.c.width << "x" << r.c.height << ", "
-            << r.c.iterations << " iterations, " << device << " " << r.c.precision << ": total " << r.total_ms << " ms";
+            << r.c.iterations << " iterations, " << device << " " << r.c.precision
+            << (r.ran != r.c.precision ? " (" + r.ran + ")" : "") << ": total " << r.total_ms << " ms";
   if (r.sgbm_ms > 0) std::cout << ", SGBM " << r.sgbm_ms << " ms, ratio " << std::setprecision(2) << r.total_ms / r.sgbm_ms;
   std::cout << std::setprecision(0) << ", peak " << r.peak_memory_mb << " MB\n";
   for (const char* stage : kStageOrder) {
@@ -305,6 +338,7 @@ JsonValue result_json(const CaseResult& r, const std::string& name, const std::s
   j["max_disparity"] = max_disp;
   j["device"] = device;
   j["precision"] = r.c.precision;
+  j["precision_ran"] = r.ran;
   JsonValue stages = JsonValue::object();
   for (const auto& [k, v] : r.stages_ms) stages[k] = v;
   j["stages_ms"] = stages;
@@ -328,9 +362,11 @@ int run(const BenchSettings& s) {
     print_result(r, name, s.device);
     cases.push_back(result_json(r, model->config().name, s.device, s.max_disparity));
   }
+  const JsonValue kernels = s.kernels ? cli::run_kernel_bench(device, s.runs) : JsonValue();
   if (!s.json.empty()) {
     JsonValue j = JsonValue::object();
     j["cases"] = cases;
+    if (s.kernels) j["kernels"] = kernels;
     j["hardware_concurrency"] = static_cast<int64_t>(std::thread::hardware_concurrency());
     save_json_file(s.json, j);
     std::cout << "wrote " << s.json << "\n";

@@ -47,6 +47,7 @@ const cli::ArgParser& parser() {
       {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
       cli::iterations_option(),
       cli::refinement_option(),
+      cli::sgbm_fusion_option(),
       {"max-disp", "D", "disparity range in input-image pixels, " +
                             cli::range_text(ranges::kMinDisparityRange, ranges::kMaxDisparityRange) +
                             ", for every pair and backend (default: "
@@ -56,7 +57,7 @@ const cli::ArgParser& parser() {
       {"limit", "N", "evaluate the first N pairs only"},
       {"out", "DIR", "write results.md, results.json and error_maps/BACKEND/PAIR_{error,disparity}.png"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
-      {"precision", "P", "fp32 (default) | fp16 | bf16"},
+      cli::precision_option(),
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
       {"holes-not-errors", "", "bad-x over predicted pixels only (default: holes count as errors)"},
       {"warm-start", "", "sequence mode: the pairs in name order are one stream (frames 0.1 s apart); each "
@@ -122,6 +123,7 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = cli::iterations_value(a);
   s.options.refinement_radius = cli::refinement_value(a);
+  s.options.sgbm_fusion = cli::sgbm_fusion_value(a);
   s.range_given = a.has("max-disp");
   s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");

@@ -49,12 +49,13 @@ const cli::ArgParser& parser() {
       {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
       cli::iterations_option(),
       cli::refinement_option(),
+      cli::sgbm_fusion_option(),
       {"max-disp", "D", "disparity search range in input-image pixels, " +
                             cli::range_text(ranges::kMinDisparityRange, ranges::kMaxDisparityRange) + " (default 256)"},
       {"scale", "S", "match at S times the input size, 0 < S <= 1, or auto: the largest scale at which the "
                      "range fits what the model was trained for; outputs stay at input size (default auto)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
-      {"precision", "P", "fp32 (default) | fp16 | bf16"},
+      cli::precision_option(),
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
       {"calib", "FILE", "Middlebury calib.txt or KITTI/Karlsruhe calibration file"},
       {"fx", "F", "focal length in pixels (instead of --calib)"},
@@ -134,6 +135,7 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = cli::iterations_value(a);
   s.options.refinement_radius = cli::refinement_value(a);
+  s.options.sgbm_fusion = cli::sgbm_fusion_value(a);
   s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");
   s.calib = calibration(a);

@@ -7,6 +7,7 @@
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/model/model_file.hpp"
+#include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/network/ops/operator_check.hpp"
 
 namespace mlg_stereo {
@@ -20,6 +21,12 @@ const std::vector<cli::OptionSpec>& info_options() {
       {"help", "", "show this help"},
   };
   return options;
+}
+
+// What --precision auto runs on this CPU, and why.
+std::string cpu_precision_text() {
+  if (cpu_runs_bf16()) return "bf16 feature network (AVX512-BF16, oneDNN), fp32 elsewhere";
+  return std::string("fp32 (") + (cpu_has_avx512_bf16() ? "AVX512-BF16 but no oneDNN in this libtorch" : "no AVX512-BF16") + ")";
 }
 
 // The operator check's findings (operator_check.hpp), each with the route the network takes.
@@ -51,7 +58,7 @@ JsonValue operators_json(const OperatorReport& report) {
 void print_table(const std::string& name, const std::map<std::string, int64_t>& counts, const std::string& torch_version) {
   std::cout << "configuration: " << name << "\n" << "libtorch: " << torch_version
             << (torch::cuda::is_available() ? ", CUDA devices: " + std::to_string(torch::cuda::device_count()) : ", no CUDA")
-            << "\n";
+            << "\n" << "CPU precision auto: " << cpu_precision_text() << "\n";
   print_operators(operator_report());
   std::cout << "\nparameters per module:\n";
   for (const auto& [module, n] : counts) {
@@ -99,6 +106,7 @@ int run_info_command(int argc, char** argv) {
       j["modules"] = modules;
       j["total_parameters"] = counts.at("total");
       j["operators"] = operators_json(operator_report());
+      j["cpu_precision_auto"] = cpu_precision_text();
       std::cout << dump_json(j, 2) << "\n";
     } else {
       print_table(name, counts, TORCH_VERSION);

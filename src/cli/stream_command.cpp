@@ -45,6 +45,7 @@ const cli::ArgParser& parser() {
       {"iters", "N", "mlg iterations, 1..64 (default: the node's launch default, " +
                          std::to_string(live_camera::kIterations) + ")"},
       cli::refinement_option(),
+      cli::sgbm_fusion_option(),
       {"max-disp", "D", "disparity range in input px (default " + std::to_string(live_camera::kMaxDisparity) + ")"},
       {"scale", "S", "matching scale of every backend, or auto (default: as stereo_depth.launch, " +
                          std::to_string(live_camera::kInputScale).substr(0, 4) + " for mlg, auto for the others)"},
@@ -55,7 +56,7 @@ const cli::ArgParser& parser() {
       {"alone", "", "also match every processed frame cold on its own and compare its accuracy (untimed)"},
       {"out", "DIR", "write summary.md and BACKEND_frames.csv (one row per processed frame)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
-      {"precision", "P", "fp32 (default) | fp16 | bf16"},
+      cli::precision_option(),
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
       {"help", "", "show this help"},
   });
@@ -114,6 +115,7 @@ StreamSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.options.iterations = a.int_value("iters", live_camera::kIterations, ranges::kMinIterations, ranges::kMaxIterations);
   s.options.refinement_radius = cli::refinement_value(a);
+  s.options.sgbm_fusion = cli::sgbm_fusion_value(a);
   s.options.max_disparity =
       a.int_value("max-disp", live_camera::kMaxDisparity, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.options.time_budget_ms = a.double_value("budget-ms", 0);

@@ -62,7 +62,7 @@ const cli::ArgParser& parser() {
       {"backbone-blocks", "N", "trainable last ViT blocks (default: the configuration's)"},
       {"no-augment", "", "no spatial or colour augmentation"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
-      {"precision", "P", "fp32 (default) | bf16 (CUDA autocast)"},
+      {"precision", "P", "fp32 (default, and what auto means here) | bf16 (CUDA autocast)"},
       {"threads", "N", "CPU threads (default: all cores)"},
       {"seed", "N", "seed for weights and data (default 0)"},
       {"checkpoint-every", "N", "steps between checkpoints (default 100)"},
@@ -100,7 +100,9 @@ TrainerOptions options_from_args(const cli::ParsedArgs& a) {
   o.trainable_backbone_blocks = a.int_value("backbone-blocks", -1, -1, 1000);
   if (a.flag("no-augment")) o.augmentation.spatial = o.augmentation.colour = false, o.augmentation.eraser_probability = 0;
   o.device = cli::device_value(a);
-  o.precision = cli::precision_value(a, o.device);
+  // Training runs fp32 unless bf16 autocast on CUDA is asked for: no automatic choice.
+  o.precision = cli::precision_value_of(a.value("precision", "fp32"), o.device);
+  if (o.precision == "auto") o.precision = "fp32";
   o.seed = static_cast<uint64_t>(a.int_value("seed", 0, 0, 2147483647));
   o.datasets = a.values("dataset");
   o.scene_realistic = a.flag("realistic-scenes");

@@ -2,10 +2,14 @@
 
 #include <stdexcept>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#endif
+
 namespace mlg_stereo {
 
 const std::vector<std::string>& precision_names() {
-  static const std::vector<std::string> names{"fp32", "fp16", "bf16"};
+  static const std::vector<std::string> names{"auto", "fp32", "fp16", "bf16"};
   return names;
 }
 
@@ -36,12 +40,30 @@ torch::Device parse_device(const std::string& name) {
   return device;
 }
 
+bool cpu_has_avx512_bf16() {
+#if defined(__x86_64__) || defined(__i386__)
+  unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
+  if (!__get_cpuid_count(7, 1, &eax, &ebx, &ecx, &edx)) return false;
+  return (eax >> 5) & 1u;  // CPUID.(EAX=7, ECX=1):EAX bit 5 = AVX512_BF16
+#else
+  return false;
+#endif
+}
+
+bool cpu_runs_bf16() { return cpu_has_avx512_bf16() && at::hasMKLDNN(); }
+
 torch::ScalarType parse_precision(const std::string& name, const torch::Device& device) {
   if (name == "fp32") return torch::kFloat32;
+  if (name == "auto") return device.is_cpu() && cpu_runs_bf16() ? torch::kBFloat16 : torch::kFloat32;
   if (name != "fp16" && name != "bf16") {
-    throw std::invalid_argument("precision '" + name + "': expected fp32, fp16 or bf16");
+    throw std::invalid_argument("precision '" + name + "': expected auto, fp32, fp16 or bf16");
   }
-  if (!device.is_cuda()) throw std::invalid_argument("precision '" + name + "' needs a CUDA device; use fp32 on the CPU");
+  if (!device.is_cuda()) {
+    if (name == "bf16" && cpu_runs_bf16()) return torch::kBFloat16;
+    throw std::invalid_argument("precision '" + name + "' needs a CUDA device" +
+                                (name == "bf16" ? std::string(" or a CPU with AVX512-BF16 and a libtorch with oneDNN") : "") +
+                                "; use fp32 on this CPU");
+  }
   return name == "fp16" ? torch::kFloat16 : torch::kBFloat16;
 }
 

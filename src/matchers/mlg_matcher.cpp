@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <stdexcept>
@@ -10,11 +11,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mlg_stereo/common/compute_options.hpp"
+#include "mlg_stereo/common/cpu_autocast.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/matchers/guided_refinement.hpp"
+#include "mlg_stereo/matchers/sgbm_fusion.hpp"
+#include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/model/model_file.hpp"
+#include "mlg_stereo/network/ops/channels_last.hpp"
 #include "mlg_stereo/network/stage_timer.hpp"
 
 namespace mlg_stereo {
@@ -60,10 +65,12 @@ class MlgMatcher : public StereoMatcher {
  public:
   MlgMatcher(MlgStereo model, torch::Device device, torch::ScalarType dtype, std::string label,
              int trained_max_disparity)
-      : model_(std::move(model)), device_(device), dtype_(dtype), label_(std::move(label)),
+      : model_(std::move(model)), device_(device), dtype_(storage_dtype(dtype, device)),
+        autocast_(uses_cpu_autocast(dtype, device)), label_(std::move(label)),
         trained_max_disparity_(trained_max_disparity) {
     model_->to(device_, dtype_);
     model_->eval();
+    if (device_.is_cpu()) convolutions_to_channels_last(*model_);  // oneDNN without reorders
   }
 
   std::string name() const override { return "mlg (" + label_ + ")"; }
@@ -110,6 +117,7 @@ class MlgMatcher : public StereoMatcher {
     auto r = to_rgb_tensor(right, "right").to(device_, dtype_);
     settings.initial_disparity = to_initial_tensor(options.initial_disparity, left.size(), device_, dtype_);
     timer.mark("upload");
+    settings.bf16_features = autocast_;
     auto out = model_->forward(l, r, settings, &timer);
     auto disp = out.disparity.to(torch::kCPU, torch::kFloat32).contiguous();  // 1 x 1 x H x W
     auto conf = out.confidence.to(torch::kCPU, torch::kFloat32).contiguous();
@@ -118,11 +126,20 @@ class MlgMatcher : public StereoMatcher {
     MatchResult result;
     result.disparity = cv::Mat(left.rows, left.cols, CV_32FC1);
     std::memcpy(result.disparity.data, disp.data_ptr<float>(), sizeof(float) * disp.numel());
+    const cv::Mat grey_left = to_grey8(left), grey_right = to_grey8(right);
     if (options.refinement_radius > 0) {
       GuidedRefinementOptions refine;
       refine.radius = options.refinement_radius;
-      result.disparity = refine_in_band(to_grey8(left), to_grey8(right), result.disparity, refine).disparity;
+      result.disparity = refine_in_band(grey_left, grey_right, result.disparity, refine).disparity;
       timer.mark("refine");
+    }
+    // After the refinement: chosen on the selection set over fusing first (which lets the band follow SGBM's
+    // outliers) and fusing on both sides (docs/training.md, "SGBM fusion").
+    if (options.sgbm_fusion) {
+      const auto sgbm = sgbm_disparity(grey_left, grey_right, options);
+      timer.mark("sgbm");
+      result.disparity = fuse_with_sgbm(grey_left, grey_right, result.disparity, sgbm).disparity;
+      timer.mark("sgbm fusion");
     }
     result.confidence = cv::Mat(left.rows, left.cols, CV_32FC1);
     std::memcpy(result.confidence.data, conf.data_ptr<float>(), sizeof(float) * conf.numel());
@@ -135,9 +152,23 @@ class MlgMatcher : public StereoMatcher {
   }
 
  private:
+  // SGBM on the same grey images and range, for the fusion: made on first use, kept for the next frames.
+  cv::Mat sgbm_disparity(const cv::Mat& grey_left, const cv::Mat& grey_right, const MatchOptions& options) {
+    if (!sgbm_) {
+      MatcherSpec spec;
+      spec.backend = "sgbm";
+      sgbm_ = create_sgbm_matcher(spec);
+    }
+    MatchOptions sgbm_options;
+    sgbm_options.max_disparity = options.max_disparity;
+    return sgbm_->match(grey_left, grey_right, sgbm_options).disparity;
+  }
+
+  std::unique_ptr<StereoMatcher> sgbm_;
   MlgStereo model_;
   torch::Device device_;
-  torch::ScalarType dtype_;
+  torch::ScalarType dtype_;  // of the weights and inputs
+  bool autocast_;            // bf16 on the CPU: fp32 weights, the feature network under bf16 autocast
   std::string label_;
   int trained_max_disparity_ = 0;
 };

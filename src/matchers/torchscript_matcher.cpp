@@ -122,7 +122,13 @@ torch::jit::Module load_module(const std::string& path, const torch::Device& dev
 
 std::unique_ptr<StereoMatcher> create_torchscript_matcher(const MatcherSpec& spec) {
   const torch::Device device = parse_device(spec.device);
-  const torch::Dtype dtype = parse_precision(spec.precision, device);
+  // bf16 on the CPU is measured for the mlg backend's feature network only: a whole TorchScript network
+  // runs fp32 there, whether asked for auto or refused for bf16.
+  if (device.is_cpu() && spec.precision == "bf16") {
+    throw std::invalid_argument("torchscript: precision 'bf16' needs a CUDA device; use fp32 or auto on the CPU");
+  }
+  const torch::Dtype dtype = device.is_cpu() && spec.precision == "auto" ? torch::kFloat32
+                                                                           : parse_precision(spec.precision, device);
   configure_cpu_runtime(spec.num_threads);
   torch::jit::Module module = load_module(spec.model, device, dtype);
   return std::make_unique<TorchScriptMatcher>(std::move(module), device, dtype, spec.model);

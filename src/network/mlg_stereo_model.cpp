@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "mlg_stereo/common/cpu_autocast.hpp"
 #include "mlg_stereo/common/setting_ranges.hpp"
 
 namespace F = torch::nn::functional;
@@ -85,6 +86,21 @@ MlgStereoImpl::MlgStereoImpl(const ModelConfig& config) : config_(config) {
   recurrent_unit = register_module("recurrent_unit", LocalGlobalRecurrentUnit(config_));
 }
 
+MgfnOutput MlgStereoImpl::extract_features(const torch::Tensor& l, const torch::Tensor& r, bool bf16,
+                                           StageTimer* timer) {
+  const bool autocast = bf16 && l.is_cpu() && l.scalar_type() == torch::kFloat32;
+  MgfnOutput f;
+  {
+    const CpuBf16Autocast guard(autocast);
+    f = feature_network->forward(normalise_vit(l), normalise_vit(r), normalise_cnn(l), normalise_cnn(r), timer);
+  }
+  if (!autocast) return f;
+  const auto fp32 = [](torch::Tensor& t) { t = t.to(torch::kFloat32); };
+  for (auto* level : {&f.left, &f.right, &f.context}) std::for_each(level->begin(), level->end(), fp32);
+  fp32(f.stem2x);
+  return f;
+}
+
 MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::Tensor& right,
                                        const RunSettings& settings, StageTimer* timer) {
   validate_run_settings(settings);
@@ -96,7 +112,7 @@ MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::T
   auto l = padding.pad(left), r = padding.pad(right);  // B x 3 x H x W, multiples of 32
   const auto bins = disparity_bins(settings.max_disparity, l.size(3));
 
-  auto features = feature_network->forward(normalise_vit(l), normalise_vit(r), normalise_cnn(l), normalise_cnn(r), timer);
+  auto features = extract_features(l, r, settings.bf16_features, timer);
   auto volume = cost_volume->forward(features.left, features.right, bins, timer);
   auto state = recurrent_unit->prepare(features.context, volume.global_cost_volume);
   mark_stage(timer, "lgru_prepare");

@@ -11,7 +11,7 @@ std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
   nh.param<std::string>("model", m.model, "");
   nh.param<std::string>("config", m.config, "");
   nh.param<std::string>("device", m.device, "cpu");
-  nh.param<std::string>("precision", m.precision, "fp32");
+  nh.param<std::string>("precision", m.precision, "auto");
   nh.param("num_threads", m.num_threads, 0);
   nh.param("queue_size", p->queue_size, 5);
   nh.param("approximate_sync", p->approximate_sync, false);

@@ -24,6 +24,7 @@ FrameSettings from_config(const StereoDepthConfig& c) {
   FrameSettings s;
   s.iterations = c.iterations;
   s.refinement_radius = c.refinement_radius;
+  s.sgbm_fusion = c.sgbm_fusion;
   s.max_disparity = c.max_disparity;
   s.input_scale = c.input_scale;
   s.min_depth = c.min_depth;
@@ -40,6 +41,7 @@ FrameSettings from_config(const StereoDepthConfig& c) {
 void to_config(const FrameSettings& s, StereoDepthConfig* c) {
   c->iterations = s.iterations;
   c->refinement_radius = s.refinement_radius;
+  c->sgbm_fusion = s.sgbm_fusion;
   c->max_disparity = s.max_disparity;
   c->input_scale = s.input_scale;
   c->min_depth = s.min_depth;
@@ -176,6 +178,7 @@ double StereoDepthNode::warm_up() {
   MatchOptions options;
   options.iterations = s.iterations;
   options.refinement_radius = s.refinement_radius;
+  options.sgbm_fusion = s.sgbm_fusion;
   options.max_disparity = s.max_disparity;
   const auto start = Clock::now();
   matcher_->match(left, right, options);

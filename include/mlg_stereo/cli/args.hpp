@@ -77,6 +77,11 @@ std::string precision_value_of(const std::string& value, const std::string& devi
 OptionSpec iterations_option();
 OptionSpec refinement_option();
 int iterations_value(const ParsedArgs& args);
+// --precision P, with the text every command shows.
+OptionSpec precision_option();
+// --no-sgbm-fusion: the mlg backend keeps its own disparity where SGBM answers (matchers/sgbm_fusion.hpp).
+OptionSpec sgbm_fusion_option();
+bool sgbm_fusion_value(const ParsedArgs& args);
 int refinement_value(const ParsedArgs& args);
 
 // "LO..HI", as help strings and messages write a range (of common/setting_ranges.hpp).

@@ -23,6 +23,9 @@ struct MatchOptions {
   // mlg: half-width (matched px) of the band around the network's estimate that semi-global matching searches
   // at the matched resolution for a precise, sub-pixel disparity (matchers/guided_refinement.hpp); 0 = off.
   int refinement_radius = ranges::kDefaultRefinementRadius;
+  // mlg: where SGBM (stereo_image_proc's parameters, the same range) answers and its census cost is clearly
+  // lower than the network's, take SGBM's disparity (matchers/sgbm_fusion.hpp), then refine in the band.
+  bool sgbm_fusion = true;
   // Warm start (iterative backends; others ignore it): a disparity of the same view and size as the inputs
   // of match(), px, NaN where unknown, usually the previous frame's result (matchers/stereo_stream.hpp).
   cv::Mat initial_disparity;
@@ -47,7 +50,7 @@ struct MatcherSpec {
   std::string model;               // weights file (mlg: .safetensors; torchscript: .pt); empty = default
   std::string config;              // mlg only: configuration name for random weights (plumbing, speed checks)
   std::string device = "cpu";      // cpu | cuda | cuda:N
-  std::string precision = "fp32";  // fp32 | fp16 | bf16
+  std::string precision = "auto";  // auto | fp32 | fp16 | bf16 (auto: mlg bf16 features on AVX512-BF16 CPUs)
   int num_threads = 0;             // 0 = all cores
 };
 

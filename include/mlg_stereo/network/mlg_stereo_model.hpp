@@ -34,6 +34,10 @@ struct RunSettings {
   torch::Tensor initial_disparity;
   // Stop refining once an iteration moves the disparity by less than this on average (input px); 0 = never.
   double convergence_px = 0;
+  // CPU inference: the feature network (backbone, fusion, heads) runs under bf16 autocast, its convolutions
+  // and matrix products in bf16 through oneDNN; its outputs return to fp32 for the cost volumes and the
+  // iterations, where bf16 measured slower and disparities need fp32 (common/cpu_autocast.hpp).
+  bool bf16_features = false;
 };
 
 struct MlgStereoOutput {
@@ -75,6 +79,9 @@ class MlgStereoImpl : public torch::nn::Module {
   LocalGlobalRecurrentUnit recurrent_unit{nullptr};
 
  private:
+  // The padded images' features, in fp32 whether or not `bf16` ran them under CPU autocast.
+  MgfnOutput extract_features(const torch::Tensor& left, const torch::Tensor& right, bool bf16, StageTimer* timer);
+
   ModelConfig config_;
 };
 TORCH_MODULE(MlgStereo);

@@ -90,7 +90,8 @@ torch::Tensor shared_query_attention_in_blocks(const torch::Tensor& q, const tor
   const auto l = q.size(0), n = k.size(0), t = k.size(1), d = q.size(1) / heads, dv = v.size(2) / heads;
   // (h*d) x (h*L), entry ((h1, i), (h2, j)) = q[j, h1, i] / sqrt(d) if h1 == h2 else 0.
   auto scaled = (q * (1.0 / std::sqrt(static_cast<double>(d)))).view({l, heads, d}).permute({1, 2, 0});  // h x d x L
-  auto diagonal = torch::eye(heads, q.options()).view({heads, 1, heads, 1});
+  // eye has no bf16 CPU kernel in libtorch 1.13: made in fp32, then cast.
+  auto diagonal = torch::eye(heads, q.options().dtype(torch::kFloat32)).to(q.scalar_type()).view({heads, 1, heads, 1});
   auto block = (scaled.unsqueeze(2) * diagonal).reshape({heads * d, heads * l});
   auto logits = torch::mm(k.reshape({n * t, heads * d}), block).view({n, t, heads, l});
   auto weights = torch::softmax(logits, 1).unsqueeze(-1);  // over the T keys: N x T x h x L x 1

@@ -2,6 +2,7 @@
 
 #include <ATen/Context.h>
 #include <ATen/CPUGeneratorImpl.h>
+#include <c10/core/impl/LocalDispatchKeySet.h>
 #include <torch/version.h>
 
 #include <algorithm>
@@ -185,6 +186,8 @@ std::string OperatorReport::summary() const {
 }
 
 OperatorReport check_operators(const CheckedOperators& ops) {
+  // The first forward pass may trigger this check under bf16 autocast: the operators are judged in fp32.
+  c10::impl::ExcludeDispatchKeyGuard no_autocast(c10::DispatchKey::AutocastCPU);
   OperatorReport report;
   auto conv_of = [](const CheckedOperators::Convolution& op) {
     return Function([op](const Tensors& t, const Case& c) { return op(t[0], t[1], {}, c.stride, c.padding); });

@@ -13,6 +13,7 @@
 #endif
 
 #include "cli_test_support.hpp"
+#include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
 
@@ -260,10 +261,15 @@ TEST_F(ToolCli, ComputeOptionsAreCheckedAlikeByEveryCommand) {
   for (const auto& command : commands) {
     auto r = run_cli(command + " --precision fp8");
     EXPECT_EQ(r.code, 1) << command << "\n" << r.output;
-    EXPECT_NE(r.output.find("--precision: unknown value 'fp8' (allowed: fp32, fp16, bf16)"), std::string::npos)
+    EXPECT_NE(r.output.find("--precision: unknown value 'fp8' (allowed: auto, fp32, fp16, bf16)"), std::string::npos)
         << command << "\n" << r.output;
-    r = run_cli(command + " --precision bf16");
-    EXPECT_NE(r.output.find("--precision bf16 needs --device cuda"), std::string::npos) << command << "\n" << r.output;
+    r = run_cli(command + " --precision fp16");
+    EXPECT_NE(r.output.find("--precision fp16 needs --device cuda"), std::string::npos) << command << "\n" << r.output;
+    if (!mlg_stereo::cpu_runs_bf16()) {
+      r = run_cli(command + " --precision bf16");
+      EXPECT_NE(r.output.find("--precision bf16 needs --device cuda or a CPU with AVX512-BF16"), std::string::npos)
+          << command << "\n" << r.output;
+    }
     r = run_cli(command + " --device gpu0");
     EXPECT_NE(r.output.find("--device: unknown value 'gpu0' (allowed: cpu, cuda, cuda:N)"), std::string::npos)
         << command << "\n" << r.output;
@@ -283,7 +289,8 @@ TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
     EXPECT_EQ(c.at("height").as_int(), 96);
     EXPECT_EQ(c.at("iterations").as_int(), static_cast<int64_t>(i + 1));
     EXPECT_EQ(c.at("device").as_string(), "cpu");
-    EXPECT_EQ(c.at("precision").as_string(), "fp32");
+    EXPECT_EQ(c.at("precision").as_string(), "auto");
+    EXPECT_EQ(c.at("precision_ran").as_string(), mlg_stereo::cpu_runs_bf16() ? "bf16 features" : "fp32");
     double sum = 0;
     for (const char* stage : {"backbone_windows", "backbone_full_image", "fusion_and_heads", "local_cost_volume",
                               "initial_disparity", "global_cost_volume", "lgru_prepare", "lgru_iterations",
@@ -306,7 +313,7 @@ TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
   const auto trailing = run_cli("bench --size 640x480px");  // not silently read as 640x480
   EXPECT_EQ(trailing.code, 1);
   EXPECT_NE(trailing.output.find("640x480px"), std::string::npos) << trailing.output;
-  EXPECT_EQ(run_cli("bench --precision bf16").code, 1);
+  EXPECT_EQ(run_cli("bench --precision fp16").code, 1);
 }
 
 }  // namespace

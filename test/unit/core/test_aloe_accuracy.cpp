@@ -1,7 +1,8 @@
 // Accuracy regression of the shipped default model on a real pair every machine can get: the Middlebury
 // 2006 Aloe pair of Debian's opencv-doc, at half size (641x555, ground truth up to 106 px) with the
 // command line's defaults (range 128 as the scene publishes it at this size, scale auto, 32 iterations,
-// refinement on), scored on the pixels SGBM answers at the same range and on every ground-truth pixel.
+// refinement and SGBM fusion on, precision auto), scored on the pixels SGBM answers at the same range and on
+// every ground-truth pixel.
 // The thresholds come from the measured figures (docs/training.md) with a margin for libtorch versions and
 // CPUs; a model or refinement that loses its precision fails here.
 #include <cmath>
@@ -18,11 +19,12 @@ namespace mlg_stereo {
 namespace {
 
 const char* const kAloe = "/usr/share/doc/opencv-doc/examples/data";
-// Measured with the shipped model and refinement (README, test set: Aloe half size; SGBM 4.80 and 36.23);
-// the limits leave 1.5 points of margin. Without refinement (--refine 0) the same model scores 14.13 where
-// SGBM answers and 23.52 overall, so losing the refinement fails here.
-constexpr double kMeasuredBad2WhereSgbmAnswers = 5.77, kMaxBad2WhereSgbmAnswers = kMeasuredBad2WhereSgbmAnswers + 1.5;
-constexpr double kMeasuredBad2All = 15.18, kMaxBad2All = kMeasuredBad2All + 1.5;
+// Measured with the shipped model, refinement and fusion (README, test set: Aloe half size; SGBM 4.80 and
+// 36.23); the limits leave 1.5 points of margin. Without the fusion the same model scores 5.77 and 15.18,
+// without refinement and fusion 14.13 where SGBM answers and 23.52 overall: losing the refinement fails here,
+// and so does losing the fusion where SGBM answers.
+constexpr double kMeasuredBad2WhereSgbmAnswers = 3.95, kMaxBad2WhereSgbmAnswers = kMeasuredBad2WhereSgbmAnswers + 1.5;
+constexpr double kMeasuredBad2All = 13.95, kMaxBad2All = kMeasuredBad2All + 1.5;
 
 struct Bad2 {
   double all = 0;           // % of ground-truth pixels off by > 2 px or without an estimate
@@ -75,6 +77,7 @@ TEST(AloeAccuracy, DefaultModelIsPreciseWhereSgbmAnswersAndDenseElsewhere) {
   EXPECT_LT(net.sgbm_answers, kMaxBad2WhereSgbmAnswers) << "measured " << kMeasuredBad2WhereSgbmAnswers;
   EXPECT_LT(net.all, kMaxBad2All) << "measured " << kMeasuredBad2All;
   EXPECT_LT(net.all, 0.6 * reference.all) << "dense: well below SGBM with its holes counted";
+  EXPECT_LE(net.sgbm_answers, reference.sgbm_answers) << "as precise as SGBM where SGBM answers";
 }
 
 }  // namespace

@@ -128,8 +128,9 @@ TEST_F(TorchScript, GreyInputIsReplicated) {
 }
 
 TEST_F(TorchScript, Bfloat16PrecisionNeedsCuda) {
-  // Reduced precision on the CPU is refused by every backend (common/compute_options).
-  test::expect_error([&] { make("red", "bf16"); }, "precision 'bf16'", {"needs a CUDA device"});
+  // A whole TorchScript network runs fp32 on the CPU: bf16 there is refused, auto runs fp32.
+  test::expect_error([&] { make("red", "bf16"); }, "torchscript: precision 'bf16'", {"needs a CUDA device"});
+  EXPECT_EQ(make("red", "auto")->match(left_, right_, MatchOptions{}).disparity.type(), CV_32FC1);
   if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device: the bf16 run itself needs one";
   MatcherSpec spec;
   spec.backend = "torchscript";

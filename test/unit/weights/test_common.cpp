@@ -1,4 +1,7 @@
 // The small rules every tool shares (common/): list splitting, device and precision names.
+#include <fstream>
+#include <string>
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -31,14 +34,39 @@ TEST(ComputeOptions, DeviceNames) {
 }
 
 TEST(ComputeOptions, Precisions) {
-  EXPECT_EQ(precision_names(), (Strings{"fp32", "fp16", "bf16"}));
+  EXPECT_EQ(precision_names(), (Strings{"auto", "fp32", "fp16", "bf16"}));
   EXPECT_EQ(parse_precision("fp32", torch::kCPU), torch::kFloat32);
   EXPECT_THROW(parse_precision("fp16", torch::kCPU), std::invalid_argument);  // the CPU kernels run fp32
+  // auto and bf16 on the CPU follow what the CPU has; CUDA's auto stays fp32.
+  const auto cpu_bf16 = cpu_runs_bf16() ? torch::kBFloat16 : torch::kFloat32;
+  EXPECT_EQ(parse_precision("auto", torch::kCPU), cpu_bf16);
+  if (cpu_runs_bf16()) {
+    EXPECT_EQ(parse_precision("bf16", torch::kCPU), torch::kBFloat16);
+  } else {
+    test::expect_error([] { parse_precision("bf16", torch::kCPU); }, "precision 'bf16'", {"AVX512-BF16"});
+  }
   EXPECT_NE(test::error_of([] { parse_precision("half", torch::kCPU); }).find("'half'"), std::string::npos);
   if (torch::cuda::is_available()) {
     EXPECT_EQ(parse_precision("bf16", torch::Device("cuda")), torch::kBFloat16);
     EXPECT_EQ(parse_precision("fp16", torch::Device("cuda")), torch::kFloat16);
+    EXPECT_EQ(parse_precision("auto", torch::Device("cuda")), torch::kFloat32);
   }
+}
+
+// The CPUID bit against the kernel's own reading of it.
+TEST(ComputeOptions, Avx512Bf16DetectionAgreesWithProcCpuinfo) {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  if (!cpuinfo) GTEST_SKIP() << "/proc/cpuinfo is absent (not Linux)";
+  std::string line, flags;
+  while (std::getline(cpuinfo, line)) {
+    if (line.rfind("flags", 0) == 0) {
+      flags = line + " ";
+      break;
+    }
+  }
+  if (flags.empty()) GTEST_SKIP() << "/proc/cpuinfo has no flags line (not x86)";
+  EXPECT_EQ(cpu_has_avx512_bf16(), flags.find(" avx512_bf16 ") != std::string::npos) << flags;
+  EXPECT_EQ(cpu_runs_bf16(), cpu_has_avx512_bf16() && at::hasMKLDNN());
 }
 
 }  // namespace

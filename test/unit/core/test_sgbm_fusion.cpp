@@ -1,0 +1,127 @@
+// The choice between the network's estimate and SGBM's disparity: its per-pixel census cost against a
+// Hamming distance counted from the images' pixels directly, and the choice on a textured pair with an
+// exactly known disparity where either candidate is wrong in a known region.
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "mlg_stereo/matchers/guided_refinement.hpp"
+#include "mlg_stereo/matchers/sgbm_fusion.hpp"
+#include "../test_support.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// Fronto-parallel: right(x) = left(x + 9), so left(x) = right(x - 9): the true disparity is exactly 9 px
+// wherever x >= 9.
+constexpr int kTrue = 9;
+void make_pair(cv::Mat& left, cv::Mat& right) {
+  cv::Mat noise(80, 160 + kTrue, CV_8UC1);
+  cv::randu(noise, 0, 256);
+  cv::GaussianBlur(noise, noise, cv::Size(3, 3), 0.8);
+  left = noise(cv::Rect(0, 0, 160, 80)).clone();
+  right = noise(cv::Rect(kTrue, 0, 160, 80)).clone();
+}
+
+// Bits of the 7x7 census that differ between (x, y) in `a` and (x - d, y) in `b`, from the pixels (borders
+// clamped), without the census words.
+int hamming_from_pixels(const cv::Mat& a, const cv::Mat& b, int x, int y, int d) {
+  const auto at = [](const cv::Mat& m, int u, int v) {
+    return m.at<uint8_t>(std::clamp(v, 0, m.rows - 1), std::clamp(u, 0, m.cols - 1));
+  };
+  int differ = 0;
+  for (int v = -3; v <= 3; ++v) {
+    for (int u = -3; u <= 3; ++u) {
+      if (u == 0 && v == 0) continue;
+      const bool bit_a = at(a, x + u, y + v) < at(a, x, y), bit_b = at(b, x - d + u, y + v) < at(b, x - d, y);
+      differ += bit_a != bit_b;
+    }
+  }
+  return differ;
+}
+
+TEST(SgbmFusion, FieldCostIsTheCensusHammingDistanceAtTheRoundedDisparity) {
+  cv::Mat left, right;
+  make_pair(left, right);
+  cv::Mat field(left.size(), CV_32FC1);
+  cv::randu(field, -2.0, 30.0);
+  field.at<float>(5, 50) = kNaN;
+  field.at<float>(6, 3) = 7.2f;  // points left of the right image's first column
+  const cv::Mat cost = detail::census_cost_of_field(detail::census_7x7(left), detail::census_7x7(right), field);
+  for (int y = 0; y < left.rows; y += 7) {
+    for (int x = 0; x < left.cols; x += 3) {
+      const float d = field.at<float>(y, x);
+      const long di = std::lround(d);
+      const float expected = di < 0 || di > x ? 48.0f : static_cast<float>(hamming_from_pixels(left, right, x, y, di));
+      ASSERT_EQ(cost.at<float>(y, x), expected) << "at (" << x << ", " << y << "), d " << d;
+    }
+  }
+  EXPECT_EQ(cost.at<float>(5, 50), 48.0f) << "no disparity, no match";
+  EXPECT_EQ(cost.at<float>(6, 3), 48.0f);
+}
+
+TEST(SgbmFusion, TakesSgbmWhereItMatchesBetterAndKeepsTheEstimateElsewhere) {
+  cv::Mat left, right;
+  make_pair(left, right);
+  cv::Mat estimate(left.size(), CV_32FC1, cv::Scalar(kTrue + 0.2f)), sgbm(left.size(), CV_32FC1, cv::Scalar(kTrue - 0.1f));
+  const cv::Rect estimate_wrong(40, 20, 30, 30), sgbm_wrong(100, 20, 30, 30), sgbm_hole(40, 55, 30, 20);
+  estimate(estimate_wrong).setTo(kTrue + 6.0f);
+  sgbm(sgbm_wrong).setTo(kTrue - 5.0f);
+  sgbm(sgbm_hole).setTo(kNaN);
+  estimate(cv::Rect(10, 60, 8, 8)).setTo(kNaN);  // a hole of the estimate where SGBM answers
+
+  const SgbmFusion out = fuse_with_sgbm(left, right, estimate, sgbm);
+  const auto inside = [](const cv::Rect& r, int x, int y) { return r.contains(cv::Point(x, y)); };
+  for (int y = 0; y < left.rows; ++y) {
+    for (int x = kTrue + 6; x < left.cols; ++x) {  // columns where every candidate can match
+      const float d = out.disparity.at<float>(y, x);
+      const bool interior_of = [&] {
+        for (const auto& r : {estimate_wrong, sgbm_wrong, sgbm_hole}) {
+          const cv::Rect core(r.x + 3, r.y + 3, r.width - 6, r.height - 6);  // the 5x5 window inside the region
+          if (inside(core, x, y)) return true;
+        }
+        return false;
+      }();
+      if (inside(estimate_wrong, x, y) && interior_of) {
+        ASSERT_EQ(d, kTrue - 0.1f) << "SGBM's right answer replaces the wrong estimate at (" << x << ", " << y << ")";
+        ASSERT_EQ(out.from_sgbm.at<uint8_t>(y, x), 255);
+      } else if ((inside(sgbm_wrong, x, y) || inside(sgbm_hole, x, y)) && interior_of) {
+        ASSERT_EQ(d, kTrue + 0.2f) << "the estimate stays where SGBM is wrong or absent at (" << x << ", " << y << ")";
+        ASSERT_EQ(out.from_sgbm.at<uint8_t>(y, x), 0);
+      }
+    }
+  }
+  // Where both are right (within 0.3 px: the same integer disparity, the same cost) the estimate stays: SGBM
+  // has to be better by the margin.
+  EXPECT_EQ(out.disparity.at<float>(10, 80), kTrue + 0.2f);
+  EXPECT_EQ(out.disparity.at<float>(63, 13), kTrue - 0.1f) << "SGBM fills the estimate's hole";
+  EXPECT_EQ(out.sgbm_pixels, cv::countNonZero(out.from_sgbm));
+  EXPECT_GT(out.sgbm_pixels, 24 * 24);
+}
+
+TEST(SgbmFusion, RejectsWrongInputsNamingThem) {
+  cv::Mat left, right;
+  make_pair(left, right);
+  const cv::Mat estimate(left.size(), CV_32FC1, cv::Scalar(5.0f));
+  test::expect_error([&] { fuse_with_sgbm(left, right, estimate, cv::Mat(10, 10, CV_32FC1)); }, "fuse_with_sgbm: sgbm",
+                     {"CV_32FC1"});
+  test::expect_error([&] { fuse_with_sgbm(left, right, cv::Mat(left.size(), CV_8UC1), estimate); },
+                     "fuse_with_sgbm: estimate", {"CV_32FC1"});
+  cv::Mat colour;
+  cv::cvtColor(left, colour, cv::COLOR_GRAY2BGR);
+  test::expect_error([&] { fuse_with_sgbm(colour, right, estimate, estimate); }, "fuse_with_sgbm: left", {"CV_8UC1"});
+  SgbmFusionOptions even;
+  even.window = 4;
+  test::expect_error([&] { fuse_with_sgbm(left, right, estimate, estimate, even); }, "fuse_with_sgbm: window 4", {"odd"});
+  SgbmFusionOptions negative;
+  negative.margin = -1;
+  test::expect_error([&] { fuse_with_sgbm(left, right, estimate, estimate, negative); }, "fuse_with_sgbm: margin",
+                     {"0..48"});
+}
+
+}  // namespace
+}  // namespace mlg_stereo
