@@ -1,5 +1,7 @@
 #include "mlg_stereo/common/compute_options.hpp"
 
+#include "mlg_stereo/common/cpu_autocast.hpp"
+
 #include <stdexcept>
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -50,7 +52,10 @@ bool cpu_has_avx512_bf16() {
 #endif
 }
 
-bool cpu_runs_bf16() { return cpu_has_avx512_bf16() && at::hasMKLDNN(); }
+bool cpu_runs_bf16() {
+  static const bool runs = cpu_has_avx512_bf16() && at::hasMKLDNN() && cpu_autocast_runs_norms();
+  return runs;
+}
 
 torch::ScalarType parse_precision(const std::string& name, const torch::Device& device) {
   if (name == "fp32") return torch::kFloat32;

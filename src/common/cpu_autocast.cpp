@@ -38,17 +38,38 @@ at::Tensor instance_norm_fp32(const at::Tensor& input, const c10::optional<at::T
 }
 #endif
 
-void set_cpu_autocast(bool enabled) {
+
+}  // namespace
+
+void set_bf16_autocast(torch::DeviceType device, bool enabled) {
 #if TORCH_VERSION_MAJOR > 2 || (TORCH_VERSION_MAJOR == 2 && TORCH_VERSION_MINOR >= 4)
-  at::autocast::set_autocast_dtype(at::kCPU, at::kBFloat16);
-  at::autocast::set_autocast_enabled(at::kCPU, enabled);
+  at::autocast::set_autocast_dtype(device, at::kBFloat16);
+  at::autocast::set_autocast_enabled(device, enabled);
 #else
-  at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
-  at::autocast::set_cpu_enabled(enabled);
+  if (device == torch::kCUDA) {
+    at::autocast::set_autocast_gpu_dtype(at::kBFloat16);
+    at::autocast::set_enabled(enabled);
+  } else {
+    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+    at::autocast::set_cpu_enabled(enabled);
+  }
 #endif
 }
 
-}  // namespace
+bool cpu_autocast_runs_norms() {
+  try {
+    torch::NoGradGuard no_grad;
+    const CpuBf16Autocast guard(true);
+    const auto x = torch::conv2d(torch::ones({1, 2, 4, 4}), torch::ones({4, 2, 1, 1}));  // bf16 under autocast
+    const auto w = torch::ones({4}), b = torch::zeros({4});
+    torch::layer_norm(x.permute({0, 2, 3, 1}), {4}, w, b);
+    torch::batch_norm(x, w, b, torch::zeros({4}), torch::ones({4}), false, 0.1, 1e-5, false);
+    torch::instance_norm(x, w, b, {}, {}, true, 0.1, 1e-5, false);
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
 
 bool uses_cpu_autocast(torch::ScalarType precision, const torch::Device& device) {
   return precision == torch::kBFloat16 && device.is_cpu();
@@ -64,12 +85,12 @@ std::string precision_ran(torch::ScalarType precision, const torch::Device& devi
 }
 
 CpuBf16Autocast::CpuBf16Autocast(bool enable) : on_(enable) {
-  if (on_) set_cpu_autocast(true);
+  if (on_) set_bf16_autocast(torch::kCPU, true);
 }
 
 CpuBf16Autocast::~CpuBf16Autocast() {
   if (!on_) return;
-  set_cpu_autocast(false);
+  set_bf16_autocast(torch::kCPU, false);
   at::autocast::clear_cache();
 }
 

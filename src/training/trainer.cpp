@@ -17,6 +17,7 @@
 #include "mlg_stereo/network/ops/operator_check.hpp"
 #include "mlg_stereo/training/trainable_parameters.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
+#include "mlg_stereo/common/cpu_autocast.hpp"
 #include "mlg_stereo/weights/state_dict.hpp"
 #include "scene_random.hpp"
 
@@ -36,15 +37,7 @@ class AutocastGuard {
   AutocastGuard& operator=(const AutocastGuard&) = delete;
 
  private:
-  static void set(bool enabled) {
-#if TORCH_VERSION_MAJOR > 2 || (TORCH_VERSION_MAJOR == 2 && TORCH_VERSION_MINOR >= 4)
-    at::autocast::set_autocast_dtype(at::kCUDA, at::kBFloat16);
-    at::autocast::set_autocast_enabled(at::kCUDA, enabled);
-#else
-    at::autocast::set_autocast_gpu_dtype(at::kBFloat16);
-    at::autocast::set_enabled(enabled);
-#endif
-  }
+  static void set(bool enabled) { set_bf16_autocast(torch::kCUDA, enabled); }
   bool on_;
 };
 

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Bag replay: every synchronized pair yields outputs, restarts are survived, memory stays flat."""
 import os
+import shutil
 import signal
 import subprocess
 import tempfile
@@ -79,8 +80,15 @@ class BagReplay(unittest.TestCase):
         cls.rate = rospy.get_param('~rate', 0.25)
         if not os.path.isdir(cls.data_dir):
             return
-        cls.bag = os.path.join(tempfile.mkdtemp(prefix='mlg_bag_'), 'karlsruhe.bag')
+        cls.bag_dir = tempfile.mkdtemp(prefix='mlg_bag_')
+        cls.bag = os.path.join(cls.bag_dir, 'karlsruhe.bag')
         cls.stamps = set(build_bag(cls.data_dir, rospy.get_param('~pairs', 16), cls.bag))
+
+    @classmethod
+    def tearDownClass(cls):
+        # The bag (tens of MB) is this run's alone: leave nothing in the temporary folder.
+        if getattr(cls, 'bag_dir', None):
+            shutil.rmtree(cls.bag_dir, ignore_errors=True)
 
     def setUp(self):
         if not os.path.isdir(self.data_dir):

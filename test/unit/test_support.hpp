@@ -38,9 +38,25 @@ class ScratchDir {
   std::filesystem::path path_;
 };
 
-// A file name in the temporary folder, unique to this process.
+// The temp_path() names of this process, removed when it ends, so that test runs leave nothing behind in the
+// shared temporary folder.
+inline std::vector<std::string>& temp_paths_to_remove() {
+  struct Registry {
+    std::vector<std::string> paths;
+    ~Registry() {
+      std::error_code ec;
+      for (const auto& p : paths) std::filesystem::remove_all(p, ec);
+    }
+  };
+  static Registry registry;
+  return registry.paths;
+}
+
+// A file name in the temporary folder, unique to this process (removed at its end).
 inline std::string temp_path(const std::string& name) {
-  return ::testing::TempDir() + "mlg_stereo_" + std::to_string(::getpid()) + "_" + name;
+  const std::string path = ::testing::TempDir() + "mlg_stereo_" + std::to_string(::getpid()) + "_" + name;
+  temp_paths_to_remove().push_back(path);
+  return path;
 }
 
 inline void write_file(const std::string& path, const std::string& bytes) {

@@ -25,7 +25,8 @@ torch::Device parse_device(const std::string& name);
 // The CPU has AVX512-BF16 (read from CPUID at run time), where oneDNN runs bf16 convolutions and matrix
 // products natively; elsewhere bf16 is emulated and slower than fp32.
 bool cpu_has_avx512_bf16();
-// bf16 on the CPU pays: AVX512-BF16 and a libtorch built with oneDNN.
+// bf16 on the CPU pays and works: AVX512-BF16, a libtorch built with oneDNN, and its CPU autocast runs the
+// norms on bf16 input (cpu_autocast.hpp; checked once, on tiny tensors).
 bool cpu_runs_bf16();
 
 // auto | fp32 | fp16 | bf16 -> dtype. auto: bf16 on a CPU where cpu_runs_bf16(), fp32 elsewhere (on CUDA

@@ -10,6 +10,15 @@
 
 namespace mlg_stereo {
 
+// libtorch's bf16 autocast for `device` (kCPU or kCUDA) on or off, on the calling thread; the API moved in
+// libtorch 2.4.
+void set_bf16_autocast(torch::DeviceType device, bool enabled);
+
+// Whether layer, batch and instance norms with fp32 weights accept the bf16 output of an autocast
+// convolution on this libtorch (1.13 through the package's own registrations, 2.x natively): probed once on
+// tiny tensors, so that an unknown libtorch falls back to fp32 instead of failing every frame.
+bool cpu_autocast_runs_norms();
+
 // What a model's weights and inputs are stored in for `precision` on `device`: fp32 for bf16 on the CPU
 // (autocast converts per operator), the precision itself elsewhere.
 torch::ScalarType storage_dtype(torch::ScalarType precision, const torch::Device& device);

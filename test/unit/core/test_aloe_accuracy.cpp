@@ -24,7 +24,7 @@ const char* const kAloe = "/usr/share/doc/opencv-doc/examples/data";
 // without refinement and fusion 14.13 where SGBM answers and 23.52 overall: losing the refinement fails here,
 // and so does losing the fusion where SGBM answers.
 constexpr double kMeasuredBad2WhereSgbmAnswers = 3.95, kMaxBad2WhereSgbmAnswers = kMeasuredBad2WhereSgbmAnswers + 1.5;
-constexpr double kMeasuredBad2All = 13.95, kMaxBad2All = kMeasuredBad2All + 1.5;
+constexpr double kMeasuredBad2All = 13.96, kMaxBad2All = kMeasuredBad2All + 1.5;
 
 struct Bad2 {
   double all = 0;           // % of ground-truth pixels off by > 2 px or without an estimate

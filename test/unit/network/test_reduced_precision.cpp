@@ -23,14 +23,25 @@ StereoSample scene_256x128() {
   return SceneGenerator(scene, 3).sample(0);
 }
 
-double mean_difference_in_pixels(torch::ScalarType dtype) {
-  const StereoSample s = scene_256x128();
+// tiny with seed-0 weights in eval mode, and the settings both comparisons run at.
+MlgStereo tiny_model() {
   auto model = create_model(load_builtin_config("tiny"), 0);
   model->eval();
-  torch::InferenceMode guard;
+  return model;
+}
+
+RunSettings four_iterations_range_64() {
   RunSettings settings;
   settings.iterations = 4;
   settings.max_disparity = 64;
+  return settings;
+}
+
+double mean_difference_in_pixels(torch::ScalarType dtype) {
+  const StereoSample s = scene_256x128();
+  auto model = tiny_model();
+  torch::InferenceMode guard;
+  const RunSettings settings = four_iterations_range_64();
   auto run = [&](torch::ScalarType t) {
     model->to(torch::kCUDA, t);
     const auto l = s.left.unsqueeze(0).to(torch::kCUDA, t), r = s.right.unsqueeze(0).to(torch::kCUDA, t);
@@ -51,12 +62,9 @@ TEST(ReducedPrecision, Fp16AndBf16StayCloseToFp32OnCuda) {
 TEST(ReducedPrecision, CpuBf16FeatureNetworkStaysCloseToFp32) {
   if (!cpu_runs_bf16()) GTEST_SKIP() << "this CPU has no AVX512-BF16 (or libtorch no oneDNN): bf16 features not compared";
   const StereoSample s = scene_256x128();
-  auto model = create_model(load_builtin_config("tiny"), 0);
-  model->eval();
+  auto model = tiny_model();
   torch::InferenceMode guard;
-  RunSettings settings;
-  settings.iterations = 4;
-  settings.max_disparity = 64;
+  RunSettings settings = four_iterations_range_64();
   const auto l = s.left.unsqueeze(0), r = s.right.unsqueeze(0);
   const auto reference = model->forward(l, r, settings).disparity;
   settings.bf16_features = true;

@@ -105,7 +105,7 @@ PythonCheckpoints build() {
     return c;
   }
   c.dir = temp_path("pyckpt");
-  const std::string script = c.dir + ".py";
+  const std::string script = temp_path("pyckpt.py");  // c.dir + ".py", removed at exit
   write_file(script, kScript);
   std::system(("rm -rf '" + c.dir + "' && mkdir -p '" + c.dir + "'").c_str());
   const std::string cmd = "/usr/bin/python3 '" + script + "' '" + c.dir + "' 2>&1";

@@ -4,9 +4,11 @@
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
+#include <torch/version.h>
 
 #include "../test_support.hpp"
 #include "mlg_stereo/common/compute_options.hpp"
+#include "mlg_stereo/common/cpu_autocast.hpp"
 #include "mlg_stereo/common/split_list.hpp"
 
 namespace mlg_stereo {
@@ -66,7 +68,24 @@ TEST(ComputeOptions, Avx512Bf16DetectionAgreesWithProcCpuinfo) {
   }
   if (flags.empty()) GTEST_SKIP() << "/proc/cpuinfo has no flags line (not x86)";
   EXPECT_EQ(cpu_has_avx512_bf16(), flags.find(" avx512_bf16 ") != std::string::npos) << flags;
-  EXPECT_EQ(cpu_runs_bf16(), cpu_has_avx512_bf16() && at::hasMKLDNN());
+  EXPECT_EQ(cpu_runs_bf16(), cpu_has_avx512_bf16() && at::hasMKLDNN() && cpu_autocast_runs_norms());
+}
+
+// libtorch 1.13's CPU autocast hands the norms a bf16 input with fp32 weights, which its kernels refuse: the
+// package's fp32 norm kernels for the autocast key (common/cpu_autocast.cpp) are what make the probe pass.
+TEST(ComputeOptions, CpuAutocastRunsTheNorms) {
+#if TORCH_VERSION_MAJOR < 2
+  if (!at::hasMKLDNN()) GTEST_SKIP() << "libtorch without oneDNN: no bf16 on the CPU";
+  EXPECT_TRUE(cpu_autocast_runs_norms());
+  const CpuBf16Autocast guard(true);
+  const auto x = torch::conv2d(torch::randn({1, 3, 5, 5}), torch::randn({4, 3, 1, 1}));
+  EXPECT_EQ(x.scalar_type(), torch::kBFloat16) << "autocast runs the convolution in bf16";
+  const auto y = torch::layer_norm(x.permute({0, 2, 3, 1}), {4}, torch::ones({4}), torch::zeros({4}));
+  EXPECT_EQ(y.scalar_type(), torch::kFloat32) << "and the norm in fp32";
+#else
+  GTEST_SKIP() << "libtorch " << TORCH_VERSION << " runs mixed-precision norms itself; probe: "
+               << (cpu_autocast_runs_norms() ? "works" : "fails (precision auto runs fp32)");
+#endif
 }
 
 }  // namespace
