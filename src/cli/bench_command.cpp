@@ -2,7 +2,6 @@
 // on the same frames in the same process, so that a figure means something on a noisy machine.
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
