@@ -22,6 +22,7 @@
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/model_config.hpp"
 #include "mlg_stereo/network/ops/channels_last.hpp"
+#include "mlg_stereo/network/ops/flop_counter.hpp"
 #include "mlg_stereo/network/stage_timer.hpp"
 #include "mlg_stereo/training/scene_generator.hpp"
 #ifdef MLG_STEREO_HAVE_OPENCV
@@ -68,6 +69,9 @@ const cli::ArgParser& parser() {
       {"kernels", "", "also time the operator kinds the network spends its time in (3x3 convolutions, matrix "
                       "products, 3-D convolutions at the shipped model's 640x480 shapes) in fp32 and bf16 (where the "
                       "CPU runs it), default and channels-last order: achieved GFLOP/s"},
+      {"flops", "", "also count each network stage's floating-point operations in one more pass (convolutions, "
+                    "matrix products, the package's attention and volume kernels; element-wise operations left "
+                    "out) and print them with the GFLOP/s achieved in the timed runs"},
       {"json", "FILE", "also write the results as JSON"},
       {"help", "", "show this help"},
   });
@@ -89,6 +93,7 @@ struct Case {
 struct CaseResult {
   Case c;
   std::map<std::string, double> stages_ms;  // median per stage
+  std::map<std::string, double> stages_gflop;  // with --flops
   double total_ms = 0, sgbm_ms = -1, peak_memory_mb = -1;
   std::string ran;  // what --precision ran as (common/cpu_autocast.hpp precision_ran)
 };
@@ -102,6 +107,7 @@ struct BenchSettings {
   bool sgbm = true;
   bool sgbm_fusion = true;
   bool kernels = false;  // --kernels
+  bool flops = false;    // --flops
 };
 
 BenchSettings read_settings(const cli::ParsedArgs& a) {
@@ -122,6 +128,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   s.sgbm = !a.flag("no-sgbm");
   s.sgbm_fusion = cli::sgbm_fusion_value(a);
   s.kernels = a.flag("kernels");
+  s.flops = a.flag("flops");
   auto sizes = a.values("size");
   if (sizes.empty()) sizes = {"640x480"};
   std::vector<int64_t> iters;
@@ -267,6 +274,20 @@ void post_process(const cv::Mat& left, const cv::Mat& right, const torch::Tensor
 }
 #endif
 
+// One more pass with the operations counted, per network stage (the refinement and fusion are integer work).
+std::map<std::string, double> count_stage_gflop(MlgStereo& model, const torch::Tensor& l, const torch::Tensor& r,
+                                                const RunSettings& settings, const torch::Device& device) {
+  std::map<std::string, double> gflop;
+  const FlopCount count;
+  StageTimer timer(device);
+  model->forward(l, r, settings, &timer);
+  timer.mark("upsampling");
+  for (const auto& [stage, flops] : timer.stages_flops()) gflop[stage] = flops * 1e-9;
+  gflop["lgru_per_iteration"] = gflop["lgru_iterations"] / static_cast<double>(settings.iterations);
+  gflop["total"] = count.flops() * 1e-9;
+  return gflop;
+}
+
 CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, const torch::Device& device) {
   const auto pair = make_pair(s, c.width, c.height);
   const auto precision = parse_precision(c.precision, device);
@@ -302,6 +323,7 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
   for (const auto& [k, v] : stages) out.stages_ms[k] = median(v);
   out.stages_ms["lgru_per_iteration"] = out.stages_ms["lgru_iterations"] / static_cast<double>(c.iterations);
   out.total_ms = median(totals);
+  if (s.flops) out.stages_gflop = count_stage_gflop(model, l, r, settings, device);
   if (s.sgbm) out.sgbm_ms = run_sgbm(pair, s.max_disparity, s.runs);
   return out;
 }
@@ -324,7 +346,18 @@ void print_result(const CaseResult& r, const std::string& name, const std::strin
     label.resize(22, ' ');
     std::cout << "    " << label << std::setw(10) << std::setprecision(1) << it->second << " ms  " << std::setw(5)
               << std::setprecision(1) << (std::string(stage) == "lgru_per_iteration" ? 0.0 : 100.0 * it->second / r.total_ms)
-              << " %\n";
+              << " %";
+    const auto g = r.stages_gflop.find(stage);
+    if (g != r.stages_gflop.end()) {
+      std::cout << std::setw(10) << std::setprecision(2) << g->second << " GFLOP" << std::setw(8) << std::setprecision(0)
+                << (it->second > 0 ? g->second / (it->second * 1e-3) : 0.0) << " GFLOP/s";
+    }
+    std::cout << "\n";
+  }
+  const auto total = r.stages_gflop.find("total");
+  if (total != r.stages_gflop.end()) {
+    std::cout << "    counted " << std::setprecision(2) << total->second << " GFLOP in the network, "
+              << std::setprecision(0) << total->second / (r.total_ms * 1e-3) << " GFLOP/s over the whole pass\n";
   }
 }
 
@@ -341,6 +374,11 @@ JsonValue result_json(const CaseResult& r, const std::string& name, const std::s
   JsonValue stages = JsonValue::object();
   for (const auto& [k, v] : r.stages_ms) stages[k] = v;
   j["stages_ms"] = stages;
+  if (!r.stages_gflop.empty()) {
+    JsonValue gflop = JsonValue::object();
+    for (const auto& [k, v] : r.stages_gflop) gflop[k] = v;
+    j["stages_gflop"] = gflop;
+  }
   j["total_ms"] = r.total_ms;
   j["sgbm_ms"] = r.sgbm_ms > 0 ? JsonValue(r.sgbm_ms) : JsonValue();
   j["ratio_vs_sgbm"] = r.sgbm_ms > 0 ? JsonValue(r.total_ms / r.sgbm_ms) : JsonValue();

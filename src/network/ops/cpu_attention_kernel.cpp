@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mlg_stereo/network/ops/cpu_features.hpp"
+#include "mlg_stereo/network/ops/flop_counter.hpp"
 
 #if MLG_AVX2_KERNELS
 #include <immintrin.h>
@@ -156,6 +157,7 @@ torch::Tensor fused_cpu_attention(const torch::Tensor& q, const torch::Tensor& k
   const auto rows = [](const torch::Tensor& t) { return t.stride(3) == 1 ? t : t.contiguous(); };
   const auto qc = rows(q), kc = rows(k), vc = rows(v);
   auto out = torch::empty({n, lq, heads, d}, q.options());
+  add_flops(4.0 * static_cast<double>(n * heads * lq) * static_cast<double>(lk * d));  // QK^T and the weighted sum
   if (n * heads * lq > 0) {
     float* op = out.data_ptr<float>();
     const auto ql = layout_of(qc), kl = layout_of(kc), vl = layout_of(vc);
@@ -181,6 +183,7 @@ torch::Tensor single_query_cpu_attention(const torch::Tensor& q, const torch::Te
   const auto qc = rows(q), kc = rows(k), vc = rows(v);
   const int64_t n = q.size(0), heads = q.size(1), lk = k.size(2), d = q.size(3), dv = v.size(3);
   auto out = torch::zeros({n, 1, heads, dv}, q.options());
+  add_flops(2.0 * static_cast<double>(n * heads * lk) * static_cast<double>(d + dv));
   const auto ql = layout_of(qc), kl = layout_of(kc), vl = layout_of(vc);
   const float scale = 1.0f / std::sqrt(static_cast<float>(d));
   float* op = out.data_ptr<float>();

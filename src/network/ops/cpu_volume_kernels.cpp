@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "mlg_stereo/network/ops/cpu_features.hpp"
+#include "mlg_stereo/network/ops/flop_counter.hpp"
 
 #if MLG_AVX2_KERNELS
 #include <immintrin.h>
@@ -121,6 +122,7 @@ CorrelationVolumes direct_correlation_volumes(const torch::Tensor& left, const t
   const auto b = l.size(0), c = l.size(1), h = l.size(2), w = l.size(3), cg = c / groups;
   CorrelationVolumes out;
   out.group_all_pairs = torch::empty({b, groups, w, h, w}, l.options());
+  add_flops(2.0 * static_cast<double>(b * c * h) * static_cast<double>(w * w));  // each group's mean of products
 #if MLG_AVX2_KERNELS
   const float *lp = l.data_ptr<float>(), *rp = r.data_ptr<float>();
   float* gp = out.group_all_pairs.data_ptr<float>();
@@ -150,6 +152,7 @@ torch::Tensor one_channel_conv3d(const torch::Tensor& x, const torch::Tensor& we
   const auto kernel = weight.reshape({x.size(1), 27}).contiguous();
   const auto n = in.size(0), c = in.size(1), d = in.size(2), h = in.size(3), w = in.size(4);
   auto out = torch::empty({n, 1, d, h, w}, in.options());
+  add_flops(2.0 * 27.0 * static_cast<double>(c) * static_cast<double>(n * d * h * w));
 #if MLG_AVX2_KERNELS
   const float* kp = kernel.data_ptr<float>();
   float* op = out.data_ptr<float>();

@@ -316,4 +316,41 @@ TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
   EXPECT_EQ(run_cli("bench --precision fp16").code, 1);
 }
 
+// --flops: the counted operations partition over the stages, the stages before the iterations cost the same
+// whatever the iteration count, and each iteration costs the same.
+TEST_F(ToolCli, BenchCountsEachStagesOperations) {
+  const auto json = file("bench_flops.json");
+  const auto r = run_cli("bench --config tiny --size 128x96 --iters 1 --iters 2 --runs 1 --no-sgbm --flops --json " + json);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("GFLOP/s"), std::string::npos) << r.output;
+  const auto j = mlg_stereo::load_json_file(json);
+  const auto& cases = j.at("cases");
+  ASSERT_EQ(cases.size(), 2u);
+  const char* const stages[] = {"backbone_windows", "backbone_full_image", "fusion_and_heads", "local_cost_volume",
+                                "initial_disparity", "global_cost_volume", "lgru_prepare", "lgru_iterations",
+                                "upsampling"};
+  std::vector<double> per_case_before_iterations;
+  for (size_t i = 0; i < 2; ++i) {
+    const auto& g = cases.at(i).at("stages_gflop");
+    double sum = 0, before = 0;
+    for (const char* stage : stages) {
+      ASSERT_TRUE(g.contains(stage)) << stage;
+      const double v = g.at(stage).as_number();
+      EXPECT_GE(v, 0.0) << stage;
+      sum += v;
+      if (std::string(stage) != "lgru_iterations" && std::string(stage) != "upsampling") before += v;
+    }
+    EXPECT_GT(g.at("lgru_iterations").as_number(), 0.0);
+    EXPECT_GT(g.at("fusion_and_heads").as_number(), 0.0);
+    EXPECT_NEAR(sum, g.at("total").as_number(), 1e-6 * sum);
+    EXPECT_NEAR(g.at("lgru_per_iteration").as_number() * static_cast<double>(i + 1), g.at("lgru_iterations").as_number(),
+                1e-9);
+    per_case_before_iterations.push_back(before);
+  }
+  EXPECT_NEAR(per_case_before_iterations[0], per_case_before_iterations[1], 1e-9 * per_case_before_iterations[0]);
+  const auto& one = cases.at(0).at("stages_gflop"), &two = cases.at(1).at("stages_gflop");
+  EXPECT_NEAR(two.at("lgru_iterations").as_number(), 2 * one.at("lgru_iterations").as_number(),
+              1e-9 * two.at("lgru_iterations").as_number());
+}
+
 }  // namespace
