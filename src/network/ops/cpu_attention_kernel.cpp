@@ -88,7 +88,62 @@ MLG_AVX2 void attend_rows(const float* q, int64_t q_stride, int64_t rows, const 
   }
 }
 
+// The same with AVX-512: 16 keys a register, exp's 2^n through scalef, the padded tail masked.
+// GCC 12's AVX-512 headers start unmasked operations from _mm512_undefined_ps (`__m512 __Y = __Y;`), which
+// -Wmaybe-uninitialized reports at every inlined call: a false positive of the headers, silenced here only.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+MLG_AVX512 inline __m512 exp_nonpositive16(__m512 x) {
+  x = _mm512_max_ps(x, _mm512_set1_ps(-87.0f));
+  const __m512 n = _mm512_roundscale_ps(_mm512_mul_ps(x, _mm512_set1_ps(1.44269504f)),
+                                        _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  __m512 r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693359375f), x);
+  r = _mm512_fnmadd_ps(n, _mm512_set1_ps(-2.12194440e-4f), r);
+  __m512 p = _mm512_set1_ps(1.0f / 720);
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 120));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 24));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 6));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(0.5f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
+  return _mm512_scalef_ps(p, n);
+}
+
+template <int D>
+MLG_AVX512 void attend_rows16(const float* q, int64_t q_stride, int64_t rows, const float* kt, const float* vt,
+                              int64_t lk, int64_t lk16, float scale, float* logits, float* out, int64_t out_stride) {
+  const __m512 minus_inf = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
+  const int64_t tail = lk - (lk16 - 16);  // valid keys in the last register, 1..16
+  const __mmask16 tail_valid = static_cast<__mmask16>(tail >= 16 ? 0xFFFF : (1u << tail) - 1u);
+  for (int64_t i = 0; i < rows; ++i) {
+    __m512 qs[D];
+    for (int c = 0; c < D; ++c) qs[c] = _mm512_set1_ps(q[i * q_stride + c] * scale);
+    __m512 running_max = minus_inf;
+    for (int64_t j = 0; j < lk16; j += 16) {
+      __m512 acc = _mm512_setzero_ps();
+      for (int c = 0; c < D; ++c) acc = _mm512_fmadd_ps(qs[c], _mm512_loadu_ps(kt + c * lk16 + j), acc);
+      if (j + 16 == lk16) acc = _mm512_mask_blend_ps(tail_valid, minus_inf, acc);  // padded keys weigh 0
+      _mm512_storeu_ps(logits + j, acc);
+      running_max = _mm512_max_ps(running_max, acc);
+    }
+    const __m512 max = _mm512_set1_ps(_mm512_reduce_max_ps(running_max));
+    __m512 sum = _mm512_setzero_ps();
+    __m512 acc[D];
+    for (int c = 0; c < D; ++c) acc[c] = _mm512_setzero_ps();
+    for (int64_t j = 0; j < lk16; j += 16) {
+      const __m512 p = exp_nonpositive16(_mm512_sub_ps(_mm512_loadu_ps(logits + j), max));
+      sum = _mm512_add_ps(sum, p);
+      for (int c = 0; c < D; ++c) acc[c] = _mm512_fmadd_ps(p, _mm512_loadu_ps(vt + c * lk16 + j), acc[c]);
+    }
+    const float inverse = 1.0f / _mm512_reduce_add_ps(sum);
+    for (int c = 0; c < D; ++c) out[i * out_stride + c] = _mm512_reduce_add_ps(acc[c]) * inverse;
+  }
+}
+#pragma GCC diagnostic pop
+
 #endif  // MLG_AVX2_KERNELS
+
+bool g_avx512_allowed = true;  // tests switch it off to run the AVX2 path on an AVX-512 CPU
 
 // One (item, head) of an N x H x L x d tensor whose last dimension is contiguous.
 struct HeadLayout {
@@ -114,7 +169,8 @@ template <int D>
 void run_fused(const HeadLayout& q, const HeadLayout& k, const HeadLayout& v, int64_t items, int64_t heads,
                int64_t lq, int64_t lk, float* out) {
 #if MLG_AVX2_KERNELS
-  const int64_t lk8 = round_up(lk, kLanes), blocks = (lq + kQueriesPerTask - 1) / kQueriesPerTask;
+  const bool wide = g_avx512_allowed && cpu_has_avx512f();
+  const int64_t lk8 = round_up(lk, wide ? 16 : kLanes), blocks = (lq + kQueriesPerTask - 1) / kQueriesPerTask;
   const float scale = 1.0f / std::sqrt(static_cast<float>(D));
   at::parallel_for(0, items * heads * blocks, 1, [&](int64_t begin, int64_t end) {
     std::vector<float> kt(D * lk8), vt(D * lk8), logits(lk8);
@@ -128,8 +184,9 @@ void run_fused(const HeadLayout& q, const HeadLayout& k, const HeadLayout& v, in
         loaded = pair;
       }
       float* o = out + ((item * lq + first) * heads + head) * D;
-      attend_rows<D>(q.at(item, head) + first * q.row_stride, q.row_stride, rows, kt.data(), vt.data(), lk, lk8,
-                     scale, logits.data(), o, heads * D);
+      const auto attend = wide ? attend_rows16<D> : attend_rows<D>;
+      attend(q.at(item, head) + first * q.row_stride, q.row_stride, rows, kt.data(), vt.data(), lk, lk8, scale,
+             logits.data(), o, heads * D);
     }
   });
 #endif
@@ -210,5 +267,9 @@ torch::Tensor single_query_cpu_attention(const torch::Tensor& q, const torch::Te
   });
   return out.transpose(1, 2);  // N x H x 1 x dv
 }
+
+namespace detail {
+void allow_avx512_attention(bool allowed) { g_avx512_allowed = allowed; }
+}  // namespace detail
 
 }  // namespace mlg_stereo

@@ -79,19 +79,25 @@ TEST(AttentionOps, FusedCpuKernelMatchesTheFormula) {
     GTEST_SKIP() << "this CPU or build has no AVX2/FMA: the fused kernel is not used here";
   }
   torch::manual_seed(5);
-  for (int64_t d : {8, 16, 32}) {
-    for (int64_t lk : {1, 7, 8, 13, 300}) {
-      for (double magnitude : {1.0, 12.0}) {
-        auto q = torch::randn({3, 2, 70, d}, torch::kFloat64) * magnitude, k = torch::randn({3, 2, lk, d}, torch::kFloat64);
-        auto v = torch::randn({3, 2, lk, d}, torch::kFloat64);
-        const auto truth = loop_attention(q, k, v);
-        auto out = mlg_stereo::fused_cpu_attention(q.to(torch::kFloat), k.to(torch::kFloat), v.to(torch::kFloat));
-        ASSERT_EQ(out.sizes(), truth.sizes());
-        const double err = (out.to(torch::kFloat64) - truth).abs().max().item<double>();
-        EXPECT_LT(err, 2e-5) << "d " << d << ", keys " << lk << ", logit scale " << magnitude;
+  // Both vector widths where the CPU has AVX-512 (16 keys a register, masked tails of 1..16 keys), else AVX2.
+  for (bool avx512 : {true, false}) {
+    mlg_stereo::detail::allow_avx512_attention(avx512);
+    for (int64_t d : {8, 16, 32}) {
+      for (int64_t lk : {1, 7, 8, 13, 16, 17, 300}) {
+        for (double magnitude : {1.0, 12.0}) {
+          auto q = torch::randn({3, 2, 70, d}, torch::kFloat64) * magnitude;
+          auto k = torch::randn({3, 2, lk, d}, torch::kFloat64), v = torch::randn({3, 2, lk, d}, torch::kFloat64);
+          const auto truth = loop_attention(q, k, v);
+          auto out = mlg_stereo::fused_cpu_attention(q.to(torch::kFloat), k.to(torch::kFloat), v.to(torch::kFloat));
+          ASSERT_EQ(out.sizes(), truth.sizes());
+          const double err = (out.to(torch::kFloat64) - truth).abs().max().item<double>();
+          EXPECT_LT(err, 2e-5) << "d " << d << ", keys " << lk << ", logit scale " << magnitude << ", AVX-512 allowed "
+                               << avx512;
+        }
       }
     }
   }
+  mlg_stereo::detail::allow_avx512_attention(true);
   // Layouts read through strides: heads split by a transpose (as multi_head_attention passes them), a query
   // broadcast over the items (stride 0, as the latent cross-attention), a column-major last dimension (copied).
   auto q = torch::randn({2, 40, 4, 8}).transpose(1, 2), k = torch::randn({2, 30, 4, 8}).transpose(1, 2);

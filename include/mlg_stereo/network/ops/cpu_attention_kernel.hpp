@@ -16,8 +16,14 @@ bool fused_cpu_attention_applies(const torch::Tensor& q, const torch::Tensor& k,
 // q: N x H x Lq x d, k, v: N x H x Lk x d -> N x H x Lq x d, equal to softmax(q kᵀ / √d) v within float
 // rounding (the exponential's relative error is below 2e-7). Inputs are read through their strides (heads
 // split by a transpose, q broadcast over N with stride 0: no copies); the result is a transposed view of
-// N x Lq x H x d memory, so merging the heads afterwards is free.
+// N x Lq x H x d memory, so merging the heads afterwards is free. On a CPU with AVX-512F it takes 16 keys a
+// register instead of 8 (the global sub-sampled attention at 640x480: about 1.6x faster).
 torch::Tensor fused_cpu_attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
+
+namespace detail {
+// Lets tests run the AVX2 path of fused_cpu_attention on an AVX-512 CPU (false), and back (true, the default).
+void allow_avx512_attention(bool allowed);
+}  // namespace detail
 
 // One query per item against at most this many keys (the LGRU's guidance: a query per pixel against its
 // GCV tokens, head width 4, where neither the fused kernel nor a matrix product fits): a plain loop per item
