@@ -1,4 +1,5 @@
-// `mlg_stereo infer`: one stereo pair in, disparity (PFM, KITTI PNG, colour), depth and a point cloud out.
+// `mlg_stereo infer`: one stereo pair in, disparity (PFM, KITTI PNG, colour), depth and a point cloud out; or a
+// folder of frames matched as one stream (--sequence), through the same StereoStream as the node.
 #include <chrono>
 #include <filesystem>
 #include <iomanip>
@@ -19,8 +20,10 @@
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/pfm.hpp"
 #include "mlg_stereo/io/ply.hpp"
+#include "mlg_stereo/io/stereo_datasets.hpp"
 #include "mlg_stereo/matchers/scaled_matching.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "mlg_stereo/matchers/stereo_stream.hpp"
 #include "mlg_stereo/network/model_config.hpp"
 
 namespace mlg_stereo {
@@ -31,8 +34,14 @@ using cli::UsageError;
 using cli::ValueError;
 using Clock = std::chrono::steady_clock;
 
+// Frames of --sequence are this far apart in the stream (as eval --warm-start: a 10 Hz camera).
+constexpr double kSequenceFrameInterval = 0.1;
+
 struct InferSettings {
   std::string left, right, out_dir;
+  std::string sequence;  // --sequence: a folder of frames instead of --left/--right
+  StereoDatasetKind kind = StereoDatasetKind::MiddEval3;
+  bool warm_start = false;
   MatcherSpec spec;
   MatchOptions options;
   double scale = 1.0;
@@ -41,9 +50,16 @@ struct InferSettings {
 
 const cli::ArgParser& parser() {
   static const cli::ArgParser p({
-      {"left", "FILE", "left rectified image (required)"},
-      {"right", "FILE", "right rectified image (required)"},
-      {"out", "DIR", "output folder, created if needed (required)"},
+      {"left", "FILE", "left rectified image (required unless --sequence)"},
+      {"right", "FILE", "right rectified image (required unless --sequence)"},
+      {"out", "DIR", "output folder, created if needed (required); with --sequence one subfolder a frame"},
+      {"sequence", "DIR", "a folder of frames (layout --dataset), matched in name order as one stream, frames "
+                          "0.1 s apart, instead of --left/--right"},
+      {"dataset", "KIND", "layout of --sequence: middeval3 (default: one subfolder a frame, as `scenes --frames` "
+                          "writes) | sequence (Karlsruhe I1_/I2_ files) | kitti2012 | kitti2015 | ... (as eval)"},
+      {"warm-start", "", "with --sequence: each frame starts from the previous frame's result while the stream is "
+                         "continuous and stops iterating once the mean update is below 0.1 px (the node's "
+                         "warm_start; matchers/stereo_stream.hpp); without it every frame is matched on its own"},
       {"backend", "NAME", "mlg (default) | sgbm | torchscript"},
       {"model", "FILE", "weights: .safetensors (mlg) or TorchScript .pt (torchscript)"},
       {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
@@ -69,9 +85,11 @@ const cli::ArgParser& parser() {
 }
 
 std::string usage() {
-  return "usage: mlg_stereo infer --left L --right R --out DIR [options]\n\n"
+  return "usage: mlg_stereo infer --left L --right R --out DIR [options]\n"
+         "       mlg_stereo infer --sequence DIR [--dataset KIND] [--warm-start] --out DIR [options]\n\n"
          "Writes disparity.pfm, disparity.png (KITTI 16-bit), disparity_color.png and, with a calibration,\n"
-         "depth.pfm (metres, NaN = no depth) and cloud.ply.\n\noptions:\n" +
+         "depth.pfm (metres, NaN = no depth) and cloud.ply; with --sequence into OUT/<frame>/ for each frame.\n\n"
+         "options:\n" +
          parser().help();
 }
 
@@ -124,10 +142,23 @@ void resolve_model(const cli::ParsedArgs& a, MatcherSpec& spec) {
 
 InferSettings read_settings(const cli::ParsedArgs& a) {
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
-  a.require({"left", "right", "out"});
   InferSettings s;
-  s.left = a.value("left");
-  s.right = a.value("right");
+  if (a.has("sequence")) {
+    if (a.has("left") || a.has("right")) throw UsageError("give --sequence or --left/--right, not both");
+    a.require({"out"});
+    s.sequence = a.value("sequence");
+    try {
+      s.kind = parse_stereo_dataset_kind(a.value("dataset", "middeval3"));
+    } catch (const std::invalid_argument& e) {
+      throw ValueError(std::string("--dataset: ") + e.what());
+    }
+    s.warm_start = a.flag("warm-start");
+  } else {
+    if (a.has("dataset") || a.has("warm-start")) throw UsageError("--dataset and --warm-start need --sequence");
+    a.require({"left", "right", "out"});
+    s.left = a.value("left");
+    s.right = a.value("right");
+  }
   s.out_dir = a.value("out");
   s.spec.backend = one_of(a, "backend", "mlg", matcher_backends());
   s.spec.device = cli::device_value(a);
@@ -163,12 +194,12 @@ double valid_fraction(const cv::Mat& disparity) {
   return disparity.empty() ? 0.0 : cv::countNonZero(valid) / static_cast<double>(disparity.total());
 }
 
-void write_outputs(const InferSettings& s, const cv::Mat& left, const cv::Mat& disparity) {
+void write_outputs(const InferSettings& s, const std::string& out_dir, const cv::Mat& left, const cv::Mat& disparity) {
   std::error_code ec;
-  fs::create_directories(s.out_dir, ec);
-  if (ec || !fs::is_directory(s.out_dir)) throw std::runtime_error("cannot create output folder " + s.out_dir);
+  fs::create_directories(out_dir, ec);
+  if (ec || !fs::is_directory(out_dir)) throw std::runtime_error("cannot create output folder " + out_dir);
   const auto out = [&](const char* name) {
-    const std::string path = (fs::path(s.out_dir) / name).string();
+    const std::string path = (fs::path(out_dir) / name).string();
     std::cout << "writing " << path << "\n" << std::flush;
     return path;
   };
@@ -197,7 +228,7 @@ int run(const InferSettings& s) {
   const ScaledMatch match = match_input_range(*matcher, left, right, s.options, s.scale);
   const MatchResult& result = match.result;
   const double match_ms = ms_since(match_start);
-  write_outputs(s, left, result.disparity);
+  write_outputs(s, s.out_dir, left, result.disparity);
   const cv::Size matched = matching_size(left.size(), match.scale);
   std::cout << std::fixed << std::setprecision(3) << "done: backend " << matcher->name() << ", " << size_string(left)
             << " matched at " << matched.width << "x" << matched.height << " (scale " << match.scale
@@ -209,11 +240,40 @@ int run(const InferSettings& s) {
   return 0;
 }
 
+// --sequence: the frames one after the other through one StereoStream, as the node feeds it.
+int run_sequence(const InferSettings& s) {
+  const auto entries = list_stereo_dataset(s.kind, s.sequence);
+  std::cout << "loading model (" << s.spec.backend << (s.spec.model.empty() ? "" : ", " + s.spec.model) << ")...\n"
+            << std::flush;
+  const std::unique_ptr<StereoMatcher> matcher = create_matcher(s.spec);
+  StreamOptions options;
+  options.warm_start = s.warm_start;
+  options.convergence_px = s.warm_start ? live_camera::kConvergencePx : 0.0;  // cold: each frame as `infer` alone
+  StereoStream stream(options);
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const StereoDatasetSample frame = read_stereo_sample(entries[i]);
+    const auto start = Clock::now();
+    const StreamStep step = stream.match(*matcher, frame.left, frame.right, kSequenceFrameInterval * static_cast<double>(i),
+                                         "", s.options, s.scale);
+    const double match_ms = ms_since(start);
+    write_outputs(s, (fs::path(s.out_dir) / frame.name).string(), frame.left, step.match.result.disparity);
+    std::cout << std::fixed << std::setprecision(1) << "frame " << frame.name << ": "
+              << (step.warm ? "warm" : "cold (" + step.cold_reason + ")");
+    if (step.match.result.iterations_used > 0) std::cout << ", " << step.match.result.iterations_used << " iterations";
+    std::cout << ", " << match_ms << " ms, valid " << 100.0 * valid_fraction(step.match.result.disparity) << "%\n";
+  }
+  std::cout << "done: " << entries.size() << " frames of " << s.sequence << ", backend " << matcher->name() << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int run_infer_command(int argc, char** argv) {
   return cli::run_command("infer", parser(), usage(), argc, argv,
-                          [](const cli::ParsedArgs& a) { return run(read_settings(a)); });
+                          [](const cli::ParsedArgs& a) {
+                            const InferSettings s = read_settings(a);
+                            return s.sequence.empty() ? run(s) : run_sequence(s);
+                          });
 }
 
 }  // namespace mlg_stereo

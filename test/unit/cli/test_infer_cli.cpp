@@ -111,6 +111,46 @@ TEST_F(Cli, Dispatch) {
   EXPECT_NE(infer_help.output.find("--max-disp"), std::string::npos) << infer_help.output;
 }
 
+// --sequence: a folder of frames through one stream. Without --warm-start each frame's output is exactly what
+// `infer` gives that pair on its own; with it the frames after the first start warm (the mlg backend).
+TEST_F(Cli, InferSequenceMatchesEachFrameAsOneStream) {
+  for (const char* frame : {"f0", "f1", "f2"}) {
+    fs::create_directories(file("seq/") + frame);
+    fs::copy_file(file("left.png"), file("seq/") + frame + "/im0.png");
+    fs::copy_file(file("right.png"), file("seq/") + frame + "/im1.png");
+  }
+  const CliResult single = run_cli(sgbm());
+  ASSERT_EQ(single.code, 0) << single.output;
+  const CliResult cold = run_cli("infer --backend sgbm --sequence " + file("seq") + " --max-disp 32 --out " + file("seq_out"));
+  ASSERT_EQ(cold.code, 0) << cold.output;
+  const auto bytes = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string expected = bytes(file("out/disparity.pfm"));
+  ASSERT_GT(expected.size(), 128u * 96u * 4u);
+  for (const char* frame : {"f0", "f1", "f2"}) {
+    EXPECT_EQ(bytes(file("seq_out/") + frame + "/disparity.pfm"), expected) << frame;
+    EXPECT_TRUE(fs::is_regular_file(file("seq_out/") + frame + "/disparity_color.png")) << frame;
+  }
+  EXPECT_NE(cold.output.find("frame f0: cold (warm start off)"), std::string::npos) << cold.output;
+  EXPECT_NE(cold.output.find("frame f2: cold (warm start off)"), std::string::npos) << cold.output;
+  EXPECT_NE(cold.output.find("done: 3 frames"), std::string::npos) << cold.output;
+
+  const CliResult warm = run_cli("infer --config tiny --sequence " + file("seq") + " --max-disp 32 --iters 2 --warm-start --out " +
+                                 file("warm_out"));
+  ASSERT_EQ(warm.code, 0) << warm.output;
+  EXPECT_NE(warm.output.find("frame f0: cold (first frame)"), std::string::npos) << warm.output;
+  EXPECT_NE(warm.output.find("frame f1: warm"), std::string::npos) << warm.output;
+  EXPECT_NE(warm.output.find("frame f2: warm"), std::string::npos) << warm.output;
+  EXPECT_TRUE(fs::is_regular_file(file("warm_out/f2/disparity.pfm")));
+
+  expect_failure(run_cli("infer --backend sgbm --sequence " + file("seq") + " " + pair() + " --out x"), 2, "--sequence");
+  expect_failure(run_cli(sgbm() + " --warm-start"), 2, "--sequence");
+  expect_failure(run_cli("infer --backend sgbm --sequence " + file("nothing_here") + " --out x"), 1, "nothing_here");
+  expect_failure(run_cli("infer --backend sgbm --sequence " + file("seq") + " --dataset kitti9 --out x"), 1, "--dataset");
+}
+
 TEST_F(Cli, UsageErrorsExitTwo) {
   expect_failure(run_cli(sgbm() + " --bogus 3"), 2, "--bogus");
   expect_failure(run_cli("infer --backend sgbm " + pair()), 2, "--out");
