@@ -70,7 +70,8 @@ std::string usage() {
          "latency from arrival to result (p50, p90, max), warm starts, iterations, and per-frame accuracy: bad-2 and\n"
          "EPE over ground-truth pixels (holes as errors), or the photometric error without ground truth; the\n"
          "first and last tenth of the processed frames show drift. --alone compares each frame with the same frame\n"
-         "matched cold on its own.\n";
+         "matched cold on its own.\n\noptions:\n" +
+         parser().help();
 }
 
 struct StreamSettings {

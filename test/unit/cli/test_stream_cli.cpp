@@ -80,6 +80,18 @@ TEST_F(StreamCli, StreamPlaysAtTheRateDropsWhatItCannotTakeAndScoresEachOutput) 
     EXPECT_EQ(row.find(",1,\"\","), std::string::npos) << row;
 }
 
+// Every command's --help lists its options (stream's once printed only its description).
+TEST_F(StreamCli, EveryCommandsHelpListsItsOptions) {
+  for (const char* command : {"info", "infer", "train", "scenes", "eval", "bench", "stream"}) {
+    const CliResult r = run_cli(std::string(command) + " --help");
+    EXPECT_EQ(r.code, 0) << command << ": " << r.output;
+    EXPECT_NE(r.output.find("show this help"), std::string::npos) << command << " lists no options: " << r.output;
+  }
+  const CliResult stream = run_cli("stream --help");
+  for (const char* option : {"--rate", "--warm-start", "--alone", "--budget-ms", "--dataset"})
+    EXPECT_NE(stream.output.find(option), std::string::npos) << option << " in:\n" << stream.output;
+}
+
 TEST_F(StreamCli, BadValuesAreRefusedNamingTheOption) {
   auto r = run_cli("stream --root " + sequence() + " --rate 0");
   EXPECT_EQ(r.code, 1);
