@@ -37,7 +37,29 @@ BasicConv3dImpl::BasicConv3dImpl(const BasicConv3dOptions& o) {
   if (o.norm_and_activation) bn = register_module("bn", torch::nn::BatchNorm3d(o.out_channels));
 }
 
+const BasicConv3dImpl::Folded& BasicConv3dImpl::folded() {
+  // Each tensor's storage and version: an in-place update (an optimiser step, a loaded state dict) or new
+  // storage (set_data, a move) makes the folded pair again.
+  std::vector<int64_t> versions;
+  for (const auto* t : {&conv->weight, &bn->weight, &bn->bias, &bn->running_mean, &bn->running_var}) {
+    versions.push_back(static_cast<int64_t>(t->_version()));
+    versions.push_back(reinterpret_cast<int64_t>(t->data_ptr()));
+  }
+  if (folded_.weight.defined() && versions == folded_.versions) return folded_;
+  torch::NoGradGuard no_grad;
+  const auto scale = bn->weight / torch::sqrt(bn->running_var + bn->options.eps());  // per output channel
+  folded_.weight = (conv->weight * scale.view({-1, 1, 1, 1, 1})).contiguous();
+  folded_.bias = bn->bias - bn->running_mean * scale;
+  folded_.versions = versions;
+  return folded_;
+}
+
 torch::Tensor BasicConv3dImpl::forward(const torch::Tensor& x) {
+  if (conv && bn && !is_training() && cpu_float_inference({x, conv->weight, bn->weight})) {
+    const Folded& f = folded();
+    auto y = fast_conv3d(x, f.weight, f.bias, stride_, padding_);
+    return torch::leaky_relu_(y, 0.01);  // in place: y is this call's own
+  }
   torch::Tensor y;
   if (conv) {
     y = fast_conv3d(x, conv->weight, {}, stride_, padding_);

@@ -23,7 +23,16 @@ class BasicConv3dImpl : public torch::nn::Module {
   torch::nn::BatchNorm3d bn{nullptr};            // null without norm_and_activation
 
  private:
+  // Float32 CPU inference in eval mode: the BatchNorm folded into the convolution's weight and bias (one pass
+  // less over the volume), made again whenever a parameter or running statistic has changed since.
+  struct Folded {
+    torch::Tensor weight, bias;
+    std::vector<int64_t> versions;  // version and storage of conv.weight, bn.weight, bn.bias, bn's statistics
+  };
+  const Folded& folded();
+
   int64_t stride_ = 1, padding_ = 1;
+  Folded folded_;
 };
 TORCH_MODULE(BasicConv3d);
 

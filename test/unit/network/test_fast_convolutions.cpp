@@ -141,6 +141,55 @@ TEST(BasicConv3d, TransposedModuleUsesItsRegisteredWeight) {
   EXPECT_TRUE(torch::allclose(m->forward(x).detach().to(torch::kDouble), truth, 1e-5, 1e-5));
 }
 
+// Inference folds the BatchNorm into the convolution: the same as convolution, BatchNorm's formula and
+// LeakyReLU computed one after the other, also after the statistics change (the folded weights are remade).
+TEST(BasicConv3d, FoldedBatchNormEqualsConvolutionThenNormInInference) {
+  torch::manual_seed(17);
+  for (int64_t stride : {1, 2}) {
+    mlg_stereo::BasicConv3dOptions o;
+    o.in_channels = 4;
+    o.out_channels = 6;
+    o.stride = stride;
+    mlg_stereo::BasicConv3d m(o);
+    {
+      torch::NoGradGuard no_grad;
+      m->bn->weight.uniform_(0.5, 2.0);
+      m->bn->bias.normal_();
+      m->bn->running_mean.normal_();
+      m->bn->running_var.uniform_(0.2, 3.0);
+    }
+    m->eval();
+    const auto x = torch::randn({1, 4, 6, 8, 10});
+    const auto truth = [&] {
+      torch::NoGradGuard no_grad;
+      const auto& bn = m->bn;
+      const auto view = [](const torch::Tensor& t) { return t.view({1, -1, 1, 1, 1}); };
+      const auto y = torch::conv3d(x, m->conv->weight, {}, stride, 1);
+      const auto normed = (y - view(bn->running_mean)) / torch::sqrt(view(bn->running_var) + bn->options.eps()) *
+                              view(bn->weight) + view(bn->bias);
+      return torch::leaky_relu(normed, 0.01);
+    };
+    torch::Tensor folded, refolded;
+    {
+      torch::InferenceMode inference;
+      folded = m->forward(x);
+    }
+    EXPECT_TRUE(torch::allclose(folded, truth(), 1e-4, 1e-4)) << "stride " << stride;
+    {
+      torch::NoGradGuard no_grad;
+      m->bn->running_mean.add_(0.75);  // as loading other weights would
+    }
+    {
+      torch::InferenceMode inference;
+      refolded = m->forward(x);
+    }
+    EXPECT_TRUE(torch::allclose(refolded, truth(), 1e-4, 1e-4)) << "stride " << stride << ": statistics changed";
+    EXPECT_FALSE(torch::allclose(refolded, folded, 1e-3, 1e-3));
+    m->train();  // training normalises with the batch's statistics: not folded
+    EXPECT_FALSE(torch::allclose(m->forward(x).detach(), truth(), 1e-3, 1e-3));
+  }
+}
+
 TEST(InitialDisparity, OneChannelConv3dKernelEqualsConv3d) {
   torch::manual_seed(16);
   // Widths for 32-column chunks (40), 8-column chunks (17) and the all-scalar path (5); depth and height edges.
