@@ -229,5 +229,15 @@ int run_command(const std::string& name, const ArgParser& parser, const std::str
   }
 }
 
+#ifdef MLG_STEREO_HAVE_OPENCV
+StereoDatasetKind dataset_kind_value(const ParsedArgs& a, const std::string& fallback) {
+  try {
+    return parse_stereo_dataset_kind(a.value("dataset", fallback));
+  } catch (const std::invalid_argument& e) {
+    throw ValueError(std::string("--dataset: ") + e.what());
+  }
+}
+#endif
+
 }  // namespace cli
 }  // namespace mlg_stereo

@@ -98,11 +98,7 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
   a.require({"dataset", "root"});
   EvalSettings s;
-  try {
-    s.kind = parse_stereo_dataset_kind(a.value("dataset"));
-  } catch (const std::invalid_argument& e) {
-    throw ValueError(std::string("--dataset: ") + e.what());
-  }
+  s.kind = cli::dataset_kind_value(a, "");
   s.root = a.value("root");
   s.out = a.value("out");
   s.backends = split_list(a.value("backend", "mlg,sgbm"), ',');

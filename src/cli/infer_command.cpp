@@ -147,11 +147,7 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
     if (a.has("left") || a.has("right")) throw UsageError("give --sequence or --left/--right, not both");
     a.require({"out"});
     s.sequence = a.value("sequence");
-    try {
-      s.kind = parse_stereo_dataset_kind(a.value("dataset", "middeval3"));
-    } catch (const std::invalid_argument& e) {
-      throw ValueError(std::string("--dataset: ") + e.what());
-    }
+    s.kind = cli::dataset_kind_value(a, "middeval3");
     s.warm_start = a.flag("warm-start");
   } else {
     if (a.has("dataset") || a.has("warm-start")) throw UsageError("--dataset and --warm-start need --sequence");
@@ -211,6 +207,12 @@ void write_outputs(const InferSettings& s, const std::string& out_dir, const cv:
   write_ply(out("cloud.ply"), disparity_to_points(disparity, *s.calib), to_bgr8(left));
 }
 
+std::unique_ptr<StereoMatcher> load_matcher(const InferSettings& s) {
+  std::cout << "loading model (" << s.spec.backend << (s.spec.model.empty() ? "" : ", " + s.spec.model) << ")...\n"
+            << std::flush;
+  return create_matcher(s.spec);
+}
+
 int run(const InferSettings& s) {
   const auto start = Clock::now();
   std::cout << "reading " << s.left << " and " << s.right << "...\n" << std::flush;
@@ -220,9 +222,7 @@ int run(const InferSettings& s) {
     throw std::runtime_error("left and right images differ in size: " + s.left + " is " + size_string(left) + ", " +
                              s.right + " is " + size_string(right));
   }
-  std::cout << "loading model (" << s.spec.backend << (s.spec.model.empty() ? "" : ", " + s.spec.model) << ")...\n"
-            << std::flush;
-  const std::unique_ptr<StereoMatcher> matcher = create_matcher(s.spec);
+  const std::unique_ptr<StereoMatcher> matcher = load_matcher(s);
   std::cout << "matching " << size_string(left) << "...\n" << std::flush;
   const auto match_start = Clock::now();
   const ScaledMatch match = match_input_range(*matcher, left, right, s.options, s.scale);
@@ -243,9 +243,7 @@ int run(const InferSettings& s) {
 // --sequence: the frames one after the other through one StereoStream, as the node feeds it.
 int run_sequence(const InferSettings& s) {
   const auto entries = list_stereo_dataset(s.kind, s.sequence);
-  std::cout << "loading model (" << s.spec.backend << (s.spec.model.empty() ? "" : ", " + s.spec.model) << ")...\n"
-            << std::flush;
-  const std::unique_ptr<StereoMatcher> matcher = create_matcher(s.spec);
+  const std::unique_ptr<StereoMatcher> matcher = load_matcher(s);
   StreamOptions options;
   options.warm_start = s.warm_start;
   options.convergence_px = s.warm_start ? live_camera::kConvergencePx : 0.0;  // cold: each frame as `infer` alone

@@ -92,11 +92,7 @@ StreamSettings read_settings(const cli::ParsedArgs& a) {
   if (!a.positional.empty()) throw UsageError("unexpected argument '" + a.positional.front() + "'");
   a.require({"root"});
   StreamSettings s;
-  try {
-    s.kind = parse_stereo_dataset_kind(a.value("dataset", "middeval3"));
-  } catch (const std::invalid_argument& e) {
-    throw ValueError(std::string("--dataset: ") + e.what());
-  }
+  s.kind = cli::dataset_kind_value(a, "middeval3");
   s.root = a.value("root");
   s.out = a.value("out");
   s.backends = split_list(a.value("backend", "mlg,sgbm"), ',');

@@ -10,6 +10,10 @@
 #include <string>
 #include <vector>
 
+#ifdef MLG_STEREO_HAVE_OPENCV
+#include "mlg_stereo/io/stereo_datasets.hpp"
+#endif
+
 namespace mlg_stereo {
 namespace cli {
 
@@ -99,6 +103,12 @@ std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::str
 // A --scale value: "auto" (or absent) -> 0, the matchers' kAutomaticScale; else a number in (0, 1]. Throws
 // ValueError naming --option otherwise.
 double parse_scale(const ParsedArgs& args, const std::string& option);
+
+#ifdef MLG_STEREO_HAVE_OPENCV
+// --dataset KIND (eval, stream, infer --sequence), `fallback` when absent; ValueError naming --dataset and
+// listing the kinds otherwise. Only where the build has OpenCV (the commands that read datasets).
+StereoDatasetKind dataset_kind_value(const ParsedArgs& args, const std::string& fallback);
+#endif
 
 // The entry every subcommand shares: parse args (argv[0] is the command name), answer --help, run body.
 // UsageError: "NAME: message", the usage, exit 2. Any other exception: "NAME: error: message", exit 1.
