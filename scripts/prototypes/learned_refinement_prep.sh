@@ -1,0 +1,51 @@
+#!/bin/bash
+# Research prototype (issue 20), not part of the build or the tests: the inputs of
+# learned_refinement.py. Generates the training scenes (seeds 770001/770101, which no selection or test set
+# uses) and the selection scenes (the seeds of scripts/eval_real.sh and of docs/training.md's full-size
+# frames), then runs the shipped default (mlg) and SGBM over them and over the real selection pairs
+# (Middlebury 2001 tsukuba and venus, the Scene Flow sample, Karlsruhe 30-39); no test pair is touched.
+# Usage: bash scripts/prototypes/learned_refinement_prep.sh [OUT (default /tmp/lr)]   (about 15 min on 2 cores)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+B=build/devel/lib/mlg_stereo/mlg_stereo
+[ -x "$B" ] || { echo "build the package first: $B is missing" >&2; exit 1; }
+R=${1:-/tmp/lr}
+O=$R/out
+D=../shared/data
+[ -d "$D" ] || { echo "needs ../shared/data beside the checkout" >&2; exit 1; }
+TEX=(--textures "${MLG_TEXTURES:-$HOME/.cache/mlg_stereo/textures}")
+scenes() {  # dir count size range seed
+  [ -d "$1" ] || nice "$B" scenes --out "$1" --count "$2" --size "$3" --max-disp "$4" --realistic "${TEX[@]}" --seed "$5" >/dev/null
+}
+seq_run() {  # name dir range
+  for be in mlg sgbm; do
+    [ -d "$O/$1/$be" ] || nice "$B" infer --sequence "$2" --dataset middeval3 --max-disp "$3" --backend $be \
+      --out "$O/$1/$be" > "$O/$1.$be.log" 2>&1
+  done
+}
+pair_run() {  # name left right range
+  for be in mlg sgbm; do
+    [ -d "$O/$1/$be" ] || nice "$B" infer --left "$2" --right "$3" --max-disp "$4" --backend $be --out "$O/$1/$be" \
+      > "$O/$1.$be.log" 2>&1
+  done
+}
+mkdir -p "$O"
+scenes "$R/train640" 40 640x320 192 770001
+scenes "$R/train_full" 6 1280x1024 256 770101
+scenes "$R/sel_generated" 8 640x320 192 900001
+scenes "$R/sel_full" 4 1280x1024 256 900501
+seq_run sel_gen "$R/sel_generated" 192
+seq_run sel_full "$R/sel_full" 256
+for p in tsukuba venus; do pair_run sel_$p $D/middlebury2001/$p/im2.png $D/middlebury2001/$p/im6.png 32; done
+pair_run sel_sf $D/sceneflow_sample/RGB_cleanpass/left/A-0032-0006.png \
+  $D/sceneflow_sample/RGB_cleanpass/right/A-0032-0006.png 192
+for i in $(seq -f %06g 30 39); do
+  pair_run sel_ka_$i $D/karlsruhe_0023/I1_$i.png $D/karlsruhe_0023/I2_$i.png 176
+done
+for i in $(seq -f %06g 0 29); do  # the frames training may use (unlabelled; SELF > 0)
+  [ -d "$O/train_ka_$i/mlg" ] || nice "$B" infer --left $D/karlsruhe_0023/I1_$i.png --right $D/karlsruhe_0023/I2_$i.png \
+    --max-disp 176 --out "$O/train_ka_$i/mlg" > "$O/train_ka_$i.log" 2>&1
+done
+seq_run train640 "$R/train640" 192
+seq_run train_full "$R/train_full" 256
+echo "inputs in $R"
