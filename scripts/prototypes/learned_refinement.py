@@ -7,7 +7,7 @@ unlabelled Karlsruhe frames 0-29 (photometric loss); judged on the selection set
 ground-truth pixels / where SGBM answers, before and after, and Karlsruhe 30-39's photometric error.
 Needs Debian's python3-torch, python3-opencv and python3-numpy (/usr/bin/python3), and the inputs that
 learned_refinement_prep.sh writes.
-Usage: [CH=32] [SGBM_IN=1] [SELF=20] /usr/bin/python3 learned_refinement.py STEPS [DIR (default /tmp/lr)]
+Usage: [CH=32] [SGBM_IN=1] [SELF=20] [MLG_DIR=mlg_norefine] /usr/bin/python3 learned_refinement.py STEPS [DIR (default /tmp/lr)]
        /usr/bin/python3 learned_refinement.py 0 DIR REFINER.pt   (Karlsruhe figures of a saved refiner)"""
 import glob, os, sys, time
 import numpy as np, cv2, torch, torch.nn as nn, torch.nn.functional as F
@@ -21,6 +21,7 @@ DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), '../../../shared
 OFFS = list(range(-4, 5))
 CH = int(os.environ.get('CH', '32'))  # channels of the refiner's convolutions
 SGBM_IN = os.environ.get('SGBM_IN') == '1'
+MLG = os.environ.get('MLG_DIR', 'mlg')  # the default's outputs (mlg_norefine: --refine 0)
 SELF = float(os.environ.get('SELF', '0'))  # weight of the photometric loss on Karlsruhe 0-29 (0 = none)  # variant: SGBM's disparity (relative to the estimate) as input
 
 
@@ -88,14 +89,14 @@ def load_seq(name, scene_dir):
         L, R = grey(sdir + 'im0.png'), grey(sdir + 'im1.png')
         gt = read_pfm(sdir + 'disp0GT.pfm')
         gt[~np.isfinite(gt)] = 0
-        d = read_pfm(f'{O}/{name}/mlg/{frame}/disparity.pfm')
+        d = read_pfm(f'{O}/{name}/{MLG}/{frame}/disparity.pfm')
         s = read_pfm(f'{O}/{name}/sgbm/{frame}/disparity.pfm')
         items.append((frame, L, R, d, gt, s))
     return items
 
 
 def load_pair(name, left, right, gt):
-    d = read_pfm(f'{O}/{name}/mlg/disparity.pfm')
+    d = read_pfm(f'{O}/{name}/{MLG}/disparity.pfm')
     s = read_pfm(f'{O}/{name}/sgbm/disparity.pfm')
     return [(name, grey(left), grey(right), d, gt, s)]
 
@@ -132,7 +133,7 @@ def karlsruhe(model):
     errs = []
     for i in range(30, 40):
         L, R = grey(f'{D}/I1_{i:06d}.png'), grey(f'{D}/I2_{i:06d}.png')
-        d = read_pfm(f'{O}/sel_ka_{i:06d}/mlg/disparity.pfm')
+        d = read_pfm(f'{O}/sel_ka_{i:06d}/{MLG}/disparity.pfm')
         s = read_pfm(f'{O}/sel_ka_{i:06d}/sgbm/disparity.pfm')
         r = refine(model, L, R, d, s) if model else d
         errs.append(photometric_error(L, R, r))
@@ -192,7 +193,7 @@ def train(steps, crop=128, batch=8):
         K = DATA + '/karlsruhe_0023'
         for i in range(30):
             L, R = grey(f'{K}/I1_{i:06d}.png'), grey(f'{K}/I2_{i:06d}.png')
-            d = read_pfm(f'{O}/train_ka_{i:06d}/mlg/disparity.pfm')
+            d = read_pfm(f'{O}/train_ka_{i:06d}/{MLG}/disparity.pfm')
             real.append((features(L, R, d, None), torch.from_numpy(np.nan_to_num(d, nan=0.0)),
                          torch.from_numpy(L), torch.from_numpy(R)))
     model = Refiner()

@@ -4,7 +4,8 @@
 # uses) and the selection scenes (the seeds of scripts/eval_real.sh and of docs/training.md's full-size
 # frames), then runs the shipped default (mlg) and SGBM over them and over the real selection pairs
 # (Middlebury 2001 tsukuba and venus, the Scene Flow sample, Karlsruhe 30-39); no test pair is touched.
-# Usage: bash scripts/prototypes/learned_refinement_prep.sh [OUT (default /tmp/lr)]   (about 15 min on 2 cores)
+# Usage: [MLG_DIR=mlg_norefine] bash scripts/prototypes/learned_refinement_prep.sh [OUT (default /tmp/lr)]
+#   (about 15 min on 2 cores; MLG_DIR=mlg_norefine: the default's outputs without the band refinement, --refine 0)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 B=build/devel/lib/mlg_stereo/mlg_stereo
@@ -13,20 +14,24 @@ R=${1:-/tmp/lr}
 O=$R/out
 D=../shared/data
 [ -d "$D" ] || { echo "needs ../shared/data beside the checkout" >&2; exit 1; }
+M=${MLG_DIR:-mlg}
+EXTRA=(); [ "$M" = mlg ] || EXTRA=(--refine 0)
+dir_of() { if [ "$1" = mlg ]; then echo "$M"; else echo "$1"; fi; }
+opts_of() { [ "$1" = mlg ] && echo "${EXTRA[@]}"; true; }
 TEX=(--textures "${MLG_TEXTURES:-$HOME/.cache/mlg_stereo/textures}")
 scenes() {  # dir count size range seed
   [ -d "$1" ] || nice "$B" scenes --out "$1" --count "$2" --size "$3" --max-disp "$4" --realistic "${TEX[@]}" --seed "$5" >/dev/null
 }
 seq_run() {  # name dir range
   for be in mlg sgbm; do
-    [ -d "$O/$1/$be" ] || nice "$B" infer --sequence "$2" --dataset middeval3 --max-disp "$3" --backend $be \
-      --out "$O/$1/$be" > "$O/$1.$be.log" 2>&1
+    [ -d "$O/$1/$(dir_of $be)" ] || nice "$B" infer --sequence "$2" --dataset middeval3 --max-disp "$3" --backend $be \
+      $(opts_of $be) --out "$O/$1/$(dir_of $be)" > "$O/$1.$(dir_of $be).log" 2>&1
   done
 }
 pair_run() {  # name left right range
   for be in mlg sgbm; do
-    [ -d "$O/$1/$be" ] || nice "$B" infer --left "$2" --right "$3" --max-disp "$4" --backend $be --out "$O/$1/$be" \
-      > "$O/$1.$be.log" 2>&1
+    [ -d "$O/$1/$(dir_of $be)" ] || nice "$B" infer --left "$2" --right "$3" --max-disp "$4" --backend $be \
+      $(opts_of $be) --out "$O/$1/$(dir_of $be)" > "$O/$1.$(dir_of $be).log" 2>&1
   done
 }
 mkdir -p "$O"
@@ -43,8 +48,8 @@ for i in $(seq -f %06g 30 39); do
   pair_run sel_ka_$i $D/karlsruhe_0023/I1_$i.png $D/karlsruhe_0023/I2_$i.png 176
 done
 for i in $(seq -f %06g 0 29); do  # the frames training may use (unlabelled; SELF > 0)
-  [ -d "$O/train_ka_$i/mlg" ] || nice "$B" infer --left $D/karlsruhe_0023/I1_$i.png --right $D/karlsruhe_0023/I2_$i.png \
-    --max-disp 176 --out "$O/train_ka_$i/mlg" > "$O/train_ka_$i.log" 2>&1
+  [ -d "$O/train_ka_$i/$M" ] || nice "$B" infer --left $D/karlsruhe_0023/I1_$i.png --right $D/karlsruhe_0023/I2_$i.png \
+    --max-disp 176 "${EXTRA[@]}" --out "$O/train_ka_$i/$M" > "$O/train_ka_$i.$M.log" 2>&1
 done
 seq_run train640 "$R/train640" 192
 seq_run train_full "$R/train_full" 256
