@@ -229,10 +229,6 @@ if __name__ == '__main__':
     print('default (no learned refinement):'); score(None, sets)
     model = train(steps)
     torch.save(model.state_dict(), ROOT + '/refiner%s_%d_self%g.pt' % ('_sgbm' if SGBM_IN else '', CH, SELF))
-    x = torch.zeros(1, model.inp.in_channels, 480, 640)
-    with torch.no_grad():
-        model(x); t0 = time.time(); model(x)
-    print(f'refiner at 640x480: {1000 * (time.time() - t0):.0f} ms (python, fp32, 2 threads)')
     print('with the learned refinement:'); score(model, sets)
     if os.path.exists(f'{O}/sel_ka_000039/sgbm/disparity.pfm'):
         karlsruhe(None); karlsruhe(model)
