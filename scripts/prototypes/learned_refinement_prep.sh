@@ -16,22 +16,18 @@ D=../shared/data
 [ -d "$D" ] || { echo "needs ../shared/data beside the checkout" >&2; exit 1; }
 M=${MLG_DIR:-mlg}
 EXTRA=(); [ "$M" = mlg ] || EXTRA=(--refine 0)
-dir_of() { if [ "$1" = mlg ]; then echo "$M"; else echo "$1"; fi; }
-opts_of() { [ "$1" = mlg ] && echo "${EXTRA[@]}"; true; }
 TEX=(--textures "${MLG_TEXTURES:-$HOME/.cache/mlg_stereo/textures}")
 scenes() {  # dir count size range seed
   [ -d "$1" ] || nice "$B" scenes --out "$1" --count "$2" --size "$3" --max-disp "$4" --realistic "${TEX[@]}" --seed "$5" >/dev/null
 }
-seq_run() {  # name dir range
-  for be in mlg sgbm; do
-    [ -d "$O/$1/$(dir_of $be)" ] || nice "$B" infer --sequence "$2" --dataset middeval3 --max-disp "$3" --backend $be \
-      $(opts_of $be) --out "$O/$1/$(dir_of $be)" > "$O/$1.$(dir_of $be).log" 2>&1
-  done
-}
-pair_run() {  # name left right range
-  for be in mlg sgbm; do
-    [ -d "$O/$1/$(dir_of $be)" ] || nice "$B" infer --left "$2" --right "$3" --max-disp "$4" --backend $be \
-      $(opts_of $be) --out "$O/$1/$(dir_of $be)" > "$O/$1.$(dir_of $be).log" 2>&1
+run() {  # name "backends" infer's input options...: each backend's outputs in $O/name/{mlg dir,sgbm}
+  local name=$1 backends=$2 be dir opts
+  shift 2
+  for be in $backends; do
+    dir=sgbm opts=()
+    [ "$be" = mlg ] && dir=$M opts=("${EXTRA[@]}")
+    [ -d "$O/$name/$dir" ] || nice "$B" infer "$@" --backend "$be" "${opts[@]}" --out "$O/$name/$dir" \
+      > "$O/$name.$dir.log" 2>&1
   done
 }
 mkdir -p "$O"
@@ -39,18 +35,20 @@ scenes "$R/train640" 40 640x320 192 770001
 scenes "$R/train_full" 6 1280x1024 256 770101
 scenes "$R/sel_generated" 8 640x320 192 900001
 scenes "$R/sel_full" 4 1280x1024 256 900501
-seq_run sel_gen "$R/sel_generated" 192
-seq_run sel_full "$R/sel_full" 256
-for p in tsukuba venus; do pair_run sel_$p $D/middlebury2001/$p/im2.png $D/middlebury2001/$p/im6.png 32; done
-pair_run sel_sf $D/sceneflow_sample/RGB_cleanpass/left/A-0032-0006.png \
-  $D/sceneflow_sample/RGB_cleanpass/right/A-0032-0006.png 192
+both="mlg sgbm"
+run sel_gen "$both" --sequence "$R/sel_generated" --dataset middeval3 --max-disp 192
+run sel_full "$both" --sequence "$R/sel_full" --dataset middeval3 --max-disp 256
+for p in tsukuba venus; do
+  run sel_$p "$both" --left $D/middlebury2001/$p/im2.png --right $D/middlebury2001/$p/im6.png --max-disp 32
+done
+run sel_sf "$both" --left $D/sceneflow_sample/RGB_cleanpass/left/A-0032-0006.png \
+  --right $D/sceneflow_sample/RGB_cleanpass/right/A-0032-0006.png --max-disp 192
 for i in $(seq -f %06g 30 39); do
-  pair_run sel_ka_$i $D/karlsruhe_0023/I1_$i.png $D/karlsruhe_0023/I2_$i.png 176
+  run sel_ka_$i "$both" --left $D/karlsruhe_0023/I1_$i.png --right $D/karlsruhe_0023/I2_$i.png --max-disp 176
 done
 for i in $(seq -f %06g 0 29); do  # the frames training may use (unlabelled; SELF > 0)
-  [ -d "$O/train_ka_$i/$M" ] || nice "$B" infer --left $D/karlsruhe_0023/I1_$i.png --right $D/karlsruhe_0023/I2_$i.png \
-    --max-disp 176 "${EXTRA[@]}" --out "$O/train_ka_$i/$M" > "$O/train_ka_$i.$M.log" 2>&1
+  run train_ka_$i mlg --left $D/karlsruhe_0023/I1_$i.png --right $D/karlsruhe_0023/I2_$i.png --max-disp 176
 done
-seq_run train640 "$R/train640" 192
-seq_run train_full "$R/train_full" 256
+run train640 "$both" --sequence "$R/train640" --dataset middeval3 --max-disp 192
+run train_full "$both" --sequence "$R/train_full" --dataset middeval3 --max-disp 256
 echo "inputs in $R"
