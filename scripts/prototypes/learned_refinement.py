@@ -7,7 +7,7 @@ unlabelled Karlsruhe frames 0-29 (photometric loss); judged on the selection set
 ground-truth pixels / where SGBM answers, before and after, and Karlsruhe 30-39's photometric error.
 Needs Debian's python3-torch, python3-opencv and python3-numpy (/usr/bin/python3), and the inputs that
 learned_refinement_prep.sh writes.
-Usage: [CH=32] [SGBM_IN=1] [SELF=20] [MLG_DIR=mlg_norefine] /usr/bin/python3 learned_refinement.py STEPS [DIR (default /tmp/lr)]
+Usage: [CH=32] [UNSHUFFLE=2] [SGBM_IN=1] [SELF=20] [MLG_DIR=mlg_norefine] /usr/bin/python3 learned_refinement.py STEPS [DIR (default /tmp/lr)]
        /usr/bin/python3 learned_refinement.py 0 DIR REFINER.pt   (Karlsruhe figures of a saved refiner)"""
 import glob, os, sys, time
 import numpy as np, cv2, torch, torch.nn as nn, torch.nn.functional as F
@@ -22,6 +22,7 @@ OFFS = list(range(-4, 5))
 CH = int(os.environ.get('CH', '32'))  # channels of the refiner's convolutions
 SGBM_IN = os.environ.get('SGBM_IN') == '1'
 MLG = os.environ.get('MLG_DIR', 'mlg')  # the default's outputs (mlg_norefine: --refine 0)
+UNSHUFFLE = int(os.environ.get('UNSHUFFLE', '1'))  # convolutions on a grid this many times coarser (pixel unshuffle)
 SELF = float(os.environ.get('SELF', '0'))  # weight of the photometric loss on Karlsruhe 0-29 (0 = none)  # variant: SGBM's disparity (relative to the estimate) as input
 
 
@@ -71,15 +72,23 @@ def features(L, R, d, s):
 class Refiner(nn.Module):
     def __init__(self, cin=3 + len(OFFS) + (2 if SGBM_IN else 0), ch=CH):
         super().__init__()
-        self.inp = nn.Conv2d(cin, ch, 3, 1, 1)
+        u = UNSHUFFLE
+        self.inp = nn.Conv2d(cin * u * u, ch, 3, 1, 1)
         self.blocks = nn.ModuleList([nn.Conv2d(ch, ch, 3, 1, dil, dilation=dil) for dil in (1, 2, 4, 8, 1, 1)])
-        self.out = nn.Conv2d(ch, 1, 3, 1, 1)
+        self.out = nn.Conv2d(ch, u * u, 3, 1, 1)
 
     def forward(self, x):
+        u = UNSHUFFLE
+        H, W = x.shape[-2:]
+        if u > 1:  # pad to a multiple of u, fold u x u pixels into channels
+            x = F.pixel_unshuffle(F.pad(x, (0, (-W) % u, 0, (-H) % u), mode='replicate'), u)
         h = F.leaky_relu(self.inp(x), 0.2)
         for b in self.blocks:
             h = h + F.leaky_relu(b(h), 0.2)
-        return 4 * torch.tanh(self.out(h))
+        r = self.out(h)
+        if u > 1:
+            r = F.pixel_shuffle(r, u)[..., :H, :W]
+        return 4 * torch.tanh(r)
 
 
 def load_seq(name, scene_dir):
@@ -228,7 +237,7 @@ if __name__ == '__main__':
     sets = selection()
     print('default (no learned refinement):'); score(None, sets)
     model = train(steps)
-    torch.save(model.state_dict(), ROOT + '/refiner%s_%d_self%g.pt' % ('_sgbm' if SGBM_IN else '', CH, SELF))
+    torch.save(model.state_dict(), ROOT + '/refiner%s_%d_u%d_self%g.pt' % ('_sgbm' if SGBM_IN else '', CH, UNSHUFFLE, SELF))
     print('with the learned refinement:'); score(model, sets)
     if os.path.exists(f'{O}/sel_ka_000039/sgbm/disparity.pfm'):
         karlsruhe(None); karlsruhe(model)
