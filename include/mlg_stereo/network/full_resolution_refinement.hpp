@@ -1,0 +1,47 @@
+// Learned full-resolution refinement (issue 20; docs/training.md, "A learned full-resolution refinement"):
+// after the network, the band refinement and the SGBM fusion, a small convolutional network that sees the left
+// image, the right image warped by the disparity, a narrow matching cost around it and the disparity's local
+// deviation, and adds a bounded residual, as the refinements of StereoNet and HITNet do. Not yet a stage of the
+// matcher: the module and its features, checked against a brute-force warp.
+#pragma once
+
+#include <cstdint>
+
+#include <torch/torch.h>
+
+namespace mlg_stereo {
+
+struct FullResolutionRefinementOptions {
+  int64_t channels = 32;      // of every hidden convolution (16 measured too few in the prototype)
+  int64_t max_offset = 4;     // the local cost spans offsets -max_offset..max_offset px around the disparity
+  double max_residual = 4.0;  // px: the residual is max_residual * tanh(.)
+};
+
+// Input channels of the refinement for a given max_offset: left, warped right, 2 * max_offset + 1 costs, deviation.
+int64_t refinement_feature_channels(int64_t max_offset);
+
+// left, right: B x 1 x H x W grey in [0, 1]; disparity: B x 1 x H x W px, finite. Returns
+// B x refinement_feature_channels(max_offset) x H x W: left; right at x - d (linear along the row, clamped to
+// the image); for o = -max_offset..max_offset, 10 x the 3x3 mean of |left - right(x - d - o)|; and
+// (d - its 5x5 mean) clamped to +-8 px, / 8.
+torch::Tensor refinement_features(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& disparity,
+                                  int64_t max_offset);
+
+class FullResolutionRefinementImpl : public torch::nn::Module {
+ public:
+  explicit FullResolutionRefinementImpl(const FullResolutionRefinementOptions& options = {});
+  // features (refinement_features) -> residual B x 1 x H x W px, |residual| < max_residual.
+  torch::Tensor residual(const torch::Tensor& features);
+  // left, right, disparity as refinement_features -> the refined disparity B x 1 x H x W.
+  torch::Tensor forward(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& disparity);
+  const FullResolutionRefinementOptions& options() const { return options_; }
+
+ private:
+  FullResolutionRefinementOptions options_;
+  torch::nn::Conv2d input_{nullptr};
+  torch::nn::ModuleList blocks_;  // residual 3x3 convolutions, dilations 1, 2, 4, 8, 1, 1
+  torch::nn::Conv2d output_{nullptr};
+};
+TORCH_MODULE(FullResolutionRefinement);
+
+}  // namespace mlg_stereo
