@@ -87,7 +87,7 @@ endif()
 file(GLOB_RECURSE CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 # What a libtorch-only build (a GPU machine without OpenCV) compiles of it: no infer, eval, scenes, stream.
 set(CLI_LIBTORCH_ONLY_SOURCES ${CLI_SOURCES})
-list(FILTER CLI_LIBTORCH_ONLY_SOURCES EXCLUDE REGEX ".*/(infer|eval|scenes|stream)_command\\.cpp$")
+list(FILTER CLI_LIBTORCH_ONLY_SOURCES EXCLUDE REGEX ".*/(infer|eval|scenes|stream|train_refinement)_command\\.cpp$")
 
 # The `mlg_stereo` command line from SOURCES on LIBS (tests.cmake also builds the libtorch-only variant).
 function(mlg_cli target)

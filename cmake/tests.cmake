@@ -62,7 +62,7 @@ if(OpenCV_FOUND)
 endif()
 file(GLOB CLI_TESTS CONFIGURE_DEPENDS test/unit/cli/*.cpp)
 if(NOT OpenCV_FOUND)
-  list(FILTER CLI_TESTS EXCLUDE REGEX ".*/test_(infer|stream)_cli\\.cpp$")  # infer and stream read images
+  list(FILTER CLI_TESTS EXCLUDE REGEX ".*/test_(infer|stream|train_refinement)_cli\\.cpp$")  # these read images
 endif()
 if(CLI_TESTS)
   mlg_test(test_cli SOURCES ${CLI_TESTS} LIBS ${MLG_CLI_LIB})
@@ -79,7 +79,7 @@ if(OpenCV_FOUND AND CLI_TESTS)
   set_target_properties(mlg_stereo_cli_libtorch_only PROPERTIES OUTPUT_NAME mlg_stereo_libtorch_only
     RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   set(LIBTORCH_ONLY_CLI_TESTS ${CLI_TESTS})
-  list(FILTER LIBTORCH_ONLY_CLI_TESTS EXCLUDE REGEX ".*/test_(infer|stream)_cli\\.cpp$")
+  list(FILTER LIBTORCH_ONLY_CLI_TESTS EXCLUDE REGEX ".*/test_(infer|stream|train_refinement)_cli\\.cpp$")
   mlg_test(test_cli_libtorch_only SOURCES ${LIBTORCH_ONLY_CLI_TESTS} LIBS mlg_stereo_training)
   add_dependencies(test_cli_libtorch_only mlg_stereo_cli_libtorch_only)
   target_compile_definitions(test_cli_libtorch_only PRIVATE

@@ -27,6 +27,7 @@
   <arg name="convergence_px" default="0.1"/>           <!-- stop iterating below this mean update, px; 0 = never -->
   <arg name="refinement_radius" default="6"/>         <!-- mlg: full-resolution refinement band, px; 0 = off -->
   <arg name="sgbm_fusion" default="true"/>             <!-- mlg: SGBM's disparity where it answers and matches clearly better -->
+  <arg name="learned_refinement" default="true"/>      <!-- mlg: the model file's learned full-resolution refinement -->
   <arg name="max_disparity" default="256"/>           <!-- input-image pixels, as stereo_image_proc's range -->
   <!-- 0 = auto: the range fits the model's trained one. The network at half scale (a live camera's rate); SGBM
        at the input's, as stereo_image_proc. -->
@@ -66,6 +67,7 @@
       <param name="iterations" value="$(arg iterations)"/>
       <param name="refinement_radius" value="$(arg refinement_radius)"/>
       <param name="sgbm_fusion" value="$(arg sgbm_fusion)"/>
+      <param name="learned_refinement" value="$(arg learned_refinement)"/>
       <param name="max_disparity" value="$(arg max_disparity)"/>
       <param name="input_scale" value="$(arg input_scale)"/>
       <param name="warm_start" value="$(arg warm_start)"/>

@@ -161,6 +161,14 @@ OptionSpec sgbm_fusion_option() {
 
 bool sgbm_fusion_value(const ParsedArgs& a) { return !a.flag("no-sgbm-fusion"); }
 
+OptionSpec learned_refinement_option() {
+  return {"no-learned-refinement", "",
+          "mlg: leave out the model file's learned full-resolution refinement (default: after the fusion, where "
+          "the file has one)"};
+}
+
+bool learned_refinement_value(const ParsedArgs& a) { return !a.flag("no-learned-refinement"); }
+
 int iterations_value(const ParsedArgs& a) {
   return a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
 }

@@ -30,6 +30,7 @@
 
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/matchers/guided_refinement.hpp"
+#include "mlg_stereo/matchers/learned_refinement.hpp"
 #include "mlg_stereo/matchers/sgbm_fusion.hpp"
 #include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
@@ -57,6 +58,8 @@ const cli::ArgParser& parser() {
                           "; timed as the stage 'refinement'; builds without OpenCV have none)"},
       {"no-sgbm-fusion", "", "leave out the mlg backend's SGBM fusion (default: timed as the stage 'sgbm_fusion', "
                              "SGBM at --max-disp included; builds without OpenCV have none)"},
+      {"no-learned-refinement", "", "leave out the model file's learned full-resolution refinement (default: timed "
+                                    "as the stage 'learned_refinement' where the file has one)"},
       {"max-disp", "D", "network disparity range, " + cli::network_disparity_help() + " (default 192)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       {"precision", "P", "auto | fp32 | fp16 | bf16 (repeatable; default auto: bf16 feature network on CPUs with "
@@ -106,6 +109,7 @@ struct BenchSettings {
   int refinement_radius = ranges::kDefaultRefinementRadius;
   bool sgbm = true;
   bool sgbm_fusion = true;
+  bool learned_refinement = true;
   bool kernels = false;  // --kernels
   bool flops = false;    // --flops
 };
@@ -127,6 +131,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   s.threads = a.int_value("threads", 0, 0, 1024);
   s.sgbm = !a.flag("no-sgbm");
   s.sgbm_fusion = cli::sgbm_fusion_value(a);
+  s.learned_refinement = cli::learned_refinement_value(a);
   s.kernels = a.flag("kernels");
   s.flops = a.flag("flops");
   auto sizes = a.values("size");
@@ -250,9 +255,10 @@ double peak_mb(const torch::Device& device) {
 
 #ifdef MLG_STEREO_HAVE_OPENCV
 // What the mlg backend does after the network (matchers/mlg_matcher.cpp), on the CPU, on the grey views it
-// would see (io's to_grey8 of the BGR images): the band refinement, then SGBM and the fusion with it.
+// would see (io's to_grey8 of the BGR images): the band refinement, then SGBM and the fusion with it, then the
+// learned refinement where the model file has one.
 void post_process(const cv::Mat& left, const cv::Mat& right, const torch::Tensor& disparity, const BenchSettings& s,
-                  StageTimer& timer) {
+                  FullResolutionRefinement& learned, StageTimer& timer) {
   auto d = disparity.to(torch::kCPU, torch::kFloat32).contiguous();
   cv::Mat estimate(left.rows, left.cols, CV_32FC1, d.data_ptr<float>());
   if (s.refinement_radius > 0) {
@@ -261,16 +267,21 @@ void post_process(const cv::Mat& left, const cv::Mat& right, const torch::Tensor
     estimate = refine_in_band(left, right, estimate, options).disparity;
     timer.mark("refinement");
   }
-  if (!s.sgbm_fusion) return;
-  static const auto sgbm = [] {
-    MatcherSpec spec;
-    spec.backend = "sgbm";
-    return create_sgbm_matcher(spec);
-  }();
-  MatchOptions options;
-  options.max_disparity = static_cast<int>(s.max_disparity);
-  fuse_with_sgbm(left, right, estimate, sgbm->match(left, right, options).disparity);
-  timer.mark("sgbm_fusion");
+  if (s.sgbm_fusion) {
+    static const auto sgbm = [] {
+      MatcherSpec spec;
+      spec.backend = "sgbm";
+      return create_sgbm_matcher(spec);
+    }();
+    MatchOptions options;
+    options.max_disparity = static_cast<int>(s.max_disparity);
+    estimate = fuse_with_sgbm(left, right, estimate, sgbm->match(left, right, options).disparity).disparity;
+    timer.mark("sgbm_fusion");
+  }
+  if (learned && s.learned_refinement) {
+    apply_learned_refinement(learned, left, right, estimate);
+    timer.mark("learned_refinement");
+  }
 }
 #endif
 
@@ -288,12 +299,17 @@ std::map<std::string, double> count_stage_gflop(MlgStereo& model, const torch::T
   return gflop;
 }
 
-CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, const torch::Device& device) {
+CaseResult run_case(MlgStereo& model, FullResolutionRefinement& learned, const BenchSettings& s, const Case& c,
+                    const torch::Device& device) {
   const auto pair = make_pair(s, c.width, c.height);
   const auto precision = parse_precision(c.precision, device);
   const auto dtype = storage_dtype(precision, device);
   model->to(device, dtype);
   if (device.is_cpu()) convolutions_to_channels_last(*model);  // as the mlg backend (matchers/mlg_matcher.cpp)
+  if (learned) {  // as the mlg backend: bf16 convolutions where the feature network runs bf16
+    learned->to(device, uses_cpu_autocast(precision, device) ? torch::kBFloat16 : torch::kFloat32);
+    if (device.is_cpu()) convolutions_to_channels_last(*learned);
+  }
   const auto l = pair.left.to(device, dtype), r = pair.right.to(device, dtype);
   RunSettings settings{c.iterations, s.max_disparity, false};
   settings.bf16_features = uses_cpu_autocast(precision, device);
@@ -311,7 +327,7 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
     const auto output = model->forward(l, r, settings, &timer);
     timer.mark("upsampling");  // syncs the device for the total
 #ifdef MLG_STEREO_HAVE_OPENCV
-    post_process(grey_left, grey_right, output.disparity, s, timer);
+    post_process(grey_left, grey_right, output.disparity, s, learned, timer);
 #endif
     totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
     for (const auto& [k, v] : timer.stages_ms()) stages[k].push_back(v);
@@ -331,7 +347,8 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
 const char* const kStageOrder[] = {"backbone_windows",   "backbone_full_image", "fusion_and_heads",
                                    "local_cost_volume",  "initial_disparity",   "global_cost_volume",
                                    "lgru_prepare",       "lgru_iterations",     "lgru_per_iteration",
-                                   "upsampling",         "refinement",          "sgbm_fusion"};
+                                   "upsampling",         "refinement",          "sgbm_fusion",
+                                   "learned_refinement"};
 
 void print_result(const CaseResult& r, const std::string& name, const std::string& device) {
   std::cout << std::fixed << std::setprecision(1) << name << " " << r.c.width << "x" << r.c.height << ", "
@@ -390,12 +407,19 @@ JsonValue result_json(const CaseResult& r, const std::string& name, const std::s
 int run(const BenchSettings& s) {
   configure_cpu_runtime(s.threads);
   const torch::Device device = parse_device(s.device);
-  MlgStereo model = s.model.empty() ? create_model(load_builtin_config(s.config), 0) : load_model(s.model).model;
+  LoadedModel loaded;
+  if (s.model.empty()) {
+    loaded.model = create_model(load_builtin_config(s.config), 0);
+  } else {
+    loaded = load_model(s.model);
+  }
+  MlgStereo model = loaded.model;
+  FullResolutionRefinement learned = loaded.refinement;
   model->eval();
   const std::string name = s.model.empty() ? s.config : model->config().name + " (" + s.model + ")";
   JsonValue cases = JsonValue::array();
   for (const auto& c : s.cases) {
-    const auto r = run_case(model, s, c, device);
+    const auto r = run_case(model, learned, s, c, device);
     print_result(r, name, s.device);
     cases.push_back(result_json(r, model->config().name, s.device, s.max_disparity));
   }

@@ -48,6 +48,7 @@ const cli::ArgParser& parser() {
       cli::iterations_option(),
       cli::refinement_option(),
       cli::sgbm_fusion_option(),
+      cli::learned_refinement_option(),
       {"max-disp", "D", "disparity range in input-image pixels, " +
                             cli::range_text(ranges::kMinDisparityRange, ranges::kMaxDisparityRange) +
                             ", for every pair and backend (default: "
@@ -120,6 +121,7 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   s.options.iterations = cli::iterations_value(a);
   s.options.refinement_radius = cli::refinement_value(a);
   s.options.sgbm_fusion = cli::sgbm_fusion_value(a);
+  s.options.learned_refinement = cli::learned_refinement_value(a);
   s.range_given = a.has("max-disp");
   s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.scale = cli::parse_scale(a, "scale");

@@ -55,6 +55,12 @@ JsonValue operators_json(const OperatorReport& report) {
   return list;
 }
 
+int64_t refinement_parameters(const FullResolutionRefinement& refinement) {
+  int64_t n = 0;
+  for (const auto& p : refinement->parameters()) n += p.numel();
+  return n;
+}
+
 void print_table(const std::string& name, const std::map<std::string, int64_t>& counts, const std::string& torch_version) {
   std::cout << "configuration: " << name << "\n" << "libtorch: " << torch_version
             << (torch::cuda::is_available() ? ", CUDA devices: " + std::to_string(torch::cuda::device_count()) : ", no CUDA")
@@ -88,8 +94,11 @@ int run_info_command(int argc, char** argv) {
   }
   try {
     MlgStereo model{nullptr};
+    FullResolutionRefinement refinement{nullptr};
     if (args.has("model")) {
-      model = load_model(args.value("model")).model;
+      auto loaded = load_model(args.value("model"));
+      model = loaded.model;
+      refinement = loaded.refinement;
     } else {
       torch::NoGradGuard no_grad;
       model = create_model(load_builtin_config(args.value("config")));
@@ -105,11 +114,21 @@ int run_info_command(int argc, char** argv) {
       j["config"] = name;
       j["modules"] = modules;
       j["total_parameters"] = counts.at("total");
+      j["learned_refinement"] = refinement ? parse_json(refinement_options_to_json(refinement->options())) : JsonValue();
+      j["learned_refinement_parameters"] = refinement ? refinement_parameters(refinement) : 0;
       j["operators"] = operators_json(operator_report());
       j["cpu_precision_auto"] = cpu_precision_text();
       std::cout << dump_json(j, 2) << "\n";
     } else {
       print_table(name, counts, TORCH_VERSION);
+      if (refinement) {
+        const auto& o = refinement->options();
+        std::cout << "learned full-resolution refinement: " << refinement_parameters(refinement) << " parameters ("
+                  << o.channels << " channels, fold " << o.fold << ", offsets +-" << o.max_offset << " px, residual"
+                  << " at most " << o.max_residual << " px)\n";
+      } else {
+        std::cout << "learned full-resolution refinement: none in this file\n";
+      }
     }
     return 0;
   } catch (const std::exception& e) {

@@ -19,6 +19,8 @@ const Command kCommands[] = {
     {"eval", mlg_stereo::run_eval_command, "metrics of one or more backends on a dataset with ground truth"},
     {"scenes", mlg_stereo::run_scenes_command, "write generated scenes with ground truth (MiddEval3 layout)"},
     {"stream", mlg_stereo::run_stream_command, "play a sequence as a live camera: rate, latency, accuracy per frame"},
+    {"train-refinement", mlg_stereo::run_train_refinement_command,
+     "train a model file's learned full-resolution refinement on its own outputs"},
 #endif
     {"info", mlg_stereo::run_info_command, "describe a model file, the build and the devices"},
     {"bench", mlg_stereo::run_bench_command, "time each network stage against SGBM, with peak memory"},
@@ -29,7 +31,7 @@ void print_usage(std::ostream& out) {
   out << "usage: mlg_stereo <command> [options]\n\ncommands:\n";
   for (const Command& c : kCommands) {
     std::string name = c.name;
-    name.resize(10, ' ');
+    name.resize(18, ' ');
     out << "  " << name << c.summary << '\n';
   }
   out << "\n'mlg_stereo <command> --help' describes a command's options.\n";

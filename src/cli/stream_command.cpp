@@ -46,6 +46,7 @@ const cli::ArgParser& parser() {
                          std::to_string(live_camera::kIterations) + ")"},
       cli::refinement_option(),
       cli::sgbm_fusion_option(),
+      cli::learned_refinement_option(),
       {"max-disp", "D", "disparity range in input px (default " + std::to_string(live_camera::kMaxDisparity) + ")"},
       {"scale", "S", "matching scale of every backend, or auto (default: as stereo_depth.launch, " +
                          std::to_string(live_camera::kInputScale).substr(0, 4) + " for mlg, auto for the others)"},
@@ -113,6 +114,7 @@ StreamSettings read_settings(const cli::ParsedArgs& a) {
   s.options.iterations = a.int_value("iters", live_camera::kIterations, ranges::kMinIterations, ranges::kMaxIterations);
   s.options.refinement_radius = cli::refinement_value(a);
   s.options.sgbm_fusion = cli::sgbm_fusion_value(a);
+  s.options.learned_refinement = cli::learned_refinement_value(a);
   s.options.max_disparity =
       a.int_value("max-disp", live_camera::kMaxDisparity, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
   s.options.time_budget_ms = a.double_value("budget-ms", 0);

@@ -15,6 +15,7 @@
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/matchers/guided_refinement.hpp"
+#include "mlg_stereo/matchers/learned_refinement.hpp"
 #include "mlg_stereo/matchers/sgbm_fusion.hpp"
 #include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/model/model_file.hpp"
@@ -63,18 +64,24 @@ torch::Tensor to_initial_tensor(const cv::Mat& initial, const cv::Size& size, co
 class MlgMatcher : public StereoMatcher {
  public:
   MlgMatcher(MlgStereo model, torch::Device device, torch::ScalarType dtype, std::string label,
-             int trained_max_disparity)
-      : model_(std::move(model)), device_(device), dtype_(storage_dtype(dtype, device)),
-        autocast_(uses_cpu_autocast(dtype, device)), label_(std::move(label)),
+             int trained_max_disparity, FullResolutionRefinement refinement = nullptr)
+      : model_(std::move(model)), refinement_(std::move(refinement)), device_(device),
+        dtype_(storage_dtype(dtype, device)), autocast_(uses_cpu_autocast(dtype, device)), label_(std::move(label)),
         trained_max_disparity_(trained_max_disparity) {
     model_->to(device_, dtype_);
     model_->eval();
     if (device_.is_cpu()) convolutions_to_channels_last(*model_);  // oneDNN without reorders
+    if (refinement_) {  // features and residual fp32; the convolutions bf16 where the network's features are
+      refinement_->to(device_, autocast_ ? torch::kBFloat16 : torch::kFloat32);
+      refinement_->eval();
+      if (device_.is_cpu()) convolutions_to_channels_last(*refinement_);
+    }
   }
 
   std::string name() const override { return "mlg (" + label_ + ")"; }
   int trained_max_disparity() const override { return trained_max_disparity_; }
   int minimum_side() const override { return 64; }
+  bool has_learned_refinement() const override { return static_cast<bool>(refinement_); }
 
   MatchResult match(const cv::Mat& left, const cv::Mat& right, const MatchOptions& options) override {
     if (left.empty() || right.empty()) throw std::invalid_argument("mlg: empty input image");
@@ -140,6 +147,10 @@ class MlgMatcher : public StereoMatcher {
       result.disparity = fuse_with_sgbm(grey_left, grey_right, result.disparity, sgbm).disparity;
       timer.mark("sgbm fusion");
     }
+    if (options.learned_refinement && refinement_) {
+      result.disparity = apply_learned_refinement(refinement_, grey_left, grey_right, result.disparity);
+      timer.mark("learned refinement");
+    }
     result.confidence = cv::Mat(left.rows, left.cols, CV_32FC1);
     std::memcpy(result.confidence.data, conf.data_ptr<float>(), sizeof(float) * conf.numel());
     result.max_disparity_used = static_cast<int>(out.max_disparity_used);
@@ -165,6 +176,7 @@ class MlgMatcher : public StereoMatcher {
 
   std::unique_ptr<StereoMatcher> sgbm_;
   MlgStereo model_;
+  FullResolutionRefinement refinement_;  // null when the model file has none
   torch::Device device_;
   torch::ScalarType dtype_;  // of the weights and inputs
   bool autocast_;            // bf16 on the CPU: fp32 weights, the feature network under bf16 autocast
@@ -195,12 +207,14 @@ std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
   configure_cpu_runtime(spec.num_threads);
   if (!spec.model.empty()) {
     auto loaded = load_model(spec.model);
-    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model, trained_range(loaded));
+    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model, trained_range(loaded),
+                                        loaded.refinement);
   }
   if (spec.config.empty()) {
     const auto shipped = require_default_model();
     auto loaded = load_model(shipped);
-    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, shipped, trained_range(loaded));
+    return std::make_unique<MlgMatcher>(loaded.model, device, dtype, shipped, trained_range(loaded),
+                                        loaded.refinement);
   }
   std::cerr << "warning: mlg backend runs configuration '" << spec.config
             << "' with RANDOM weights: the output is not depth (plumbing and speed checks only)\n";

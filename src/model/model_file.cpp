@@ -22,13 +22,21 @@ MlgStereo create_model(const ModelConfig& config, uint64_t seed) {
   return model;
 }
 
-void save_model(const std::string& path, MlgStereo& model, const std::map<std::string, std::string>& metadata) {
+void save_model(const std::string& path, MlgStereo& model, const std::map<std::string, std::string>& metadata,
+                FullResolutionRefinement refinement) {
   auto meta = metadata;
   meta[kMetaFormat] = "mlg_stereo";
   meta[kMetaFormatVersion] = "1";
   meta[kMetaConfig] = model_config_to_json(model->config());
+  meta.erase(kMetaRefinement);
   TensorMap tensors;
   for (auto& [name, t] : state_dict(*model)) tensors[name] = t.detach().to(torch::kCPU).contiguous();
+  if (refinement) {
+    meta[kMetaRefinement] = refinement_options_to_json(refinement->options());
+    for (auto& [name, t] : state_dict(*refinement)) {
+      tensors[kRefinementPrefix + name] = t.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+    }
+  }
   save_safetensors(path, tensors, meta);
 }
 
@@ -42,7 +50,24 @@ LoadedModel load_model(const std::string& path) {
   LoadedModel loaded;
   loaded.metadata = file.metadata;
   loaded.model = MlgStereo(model_config_from_json(it->second, path + " metadata"));
-  load_state_dict_strict(*loaded.model, file.tensors, path);
+  TensorMap network, refinement;
+  for (auto& [name, t] : file.tensors) {
+    if (name.rfind(kRefinementPrefix, 0) == 0) {
+      refinement[name.substr(std::string(kRefinementPrefix).size())] = t;
+    } else {
+      network[name] = t;
+    }
+  }
+  load_state_dict_strict(*loaded.model, network, path);
+  const auto announced = file.metadata.find(kMetaRefinement);
+  if (announced != file.metadata.end()) {
+    loaded.refinement = FullResolutionRefinement(refinement_options_from_json(announced->second, path + " metadata"));
+    load_state_dict_strict(*loaded.refinement, refinement, path + " (" + kRefinementPrefix + "*)");
+    loaded.refinement->eval();
+  } else if (!refinement.empty()) {
+    throw std::runtime_error(path + ": has " + std::to_string(refinement.size()) + " tensors named " +
+                             kRefinementPrefix + "* but no '" + kMetaRefinement + "' metadata to build them");
+  }
   clear_caches(loaded.model);
   loaded.model->eval();
   return loaded;

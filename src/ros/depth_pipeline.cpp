@@ -39,6 +39,7 @@ DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left
   options.iterations = settings.iterations;
   options.refinement_radius = settings.refinement_radius;
   options.sgbm_fusion = settings.sgbm_fusion;
+  options.learned_refinement = settings.learned_refinement;
   options.max_disparity = settings.max_disparity;
   options.time_budget_ms = match_budget_ms;
   ScaledMatch match;

@@ -30,6 +30,7 @@ void add_settings(diagnostic_updater::DiagnosticStatusWrapper& st, const FrameRe
   st.add("iterations", s.iterations);
   st.add("refinement radius (matched px)", s.refinement_radius);
   st.add("sgbm_fusion", s.sgbm_fusion ? std::string("on") : std::string("off"));
+  st.add("learned_refinement", s.learned_refinement ? std::string("on") : std::string("off"));
   st.add("iterations used by backend", f.iterations_used);
   st.add("warm_start", s.warm_start ? std::string("on") : std::string("off"));
   st.add("convergence_px", s.convergence_px > 0.0 ? fixed(s.convergence_px, 3) : std::string("off"));

@@ -25,6 +25,7 @@ FrameSettings from_config(const StereoDepthConfig& c) {
   s.iterations = c.iterations;
   s.refinement_radius = c.refinement_radius;
   s.sgbm_fusion = c.sgbm_fusion;
+  s.learned_refinement = c.learned_refinement;
   s.max_disparity = c.max_disparity;
   s.input_scale = c.input_scale;
   s.min_depth = c.min_depth;
@@ -42,6 +43,7 @@ void to_config(const FrameSettings& s, StereoDepthConfig* c) {
   c->iterations = s.iterations;
   c->refinement_radius = s.refinement_radius;
   c->sgbm_fusion = s.sgbm_fusion;
+  c->learned_refinement = s.learned_refinement;
   c->max_disparity = s.max_disparity;
   c->input_scale = s.input_scale;
   c->min_depth = s.min_depth;
@@ -179,6 +181,7 @@ double StereoDepthNode::warm_up() {
   options.iterations = s.iterations;
   options.refinement_radius = s.refinement_radius;
   options.sgbm_fusion = s.sgbm_fusion;
+  options.learned_refinement = s.learned_refinement;
   options.max_disparity = s.max_disparity;
   const auto start = Clock::now();
   matcher_->match(left, right, options);

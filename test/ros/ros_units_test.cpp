@@ -250,6 +250,10 @@ TEST(FrameSettings, CfgRangesAreTheCoreRanges) {
   EXPECT_EQ(lo.refinement_radius, 0);
   EXPECT_EQ(hi.refinement_radius, kMaxRefinementRadius);
   EXPECT_EQ(mlg_stereo::StereoDepthConfig::__getDefault__().refinement_radius, kDefaultRefinementRadius);
+  // The switches' defaults are the core's (MatchOptions) and the frame settings'.
+  EXPECT_EQ(mlg_stereo::StereoDepthConfig::__getDefault__().learned_refinement, mlg_stereo::MatchOptions().learned_refinement);
+  EXPECT_EQ(ms::FrameSettings().learned_refinement, mlg_stereo::MatchOptions().learned_refinement);
+  EXPECT_EQ(mlg_stereo::StereoDepthConfig::__getDefault__().sgbm_fusion, mlg_stereo::MatchOptions().sgbm_fusion);
   EXPECT_EQ(lo.max_disparity, kMinDisparityRange);
   EXPECT_EQ(hi.max_disparity, kMaxDisparityRange);
   EXPECT_EQ(lo.input_scale, 0.0);  // 0 = auto; explicit values are clamped to [kMinScale, kMaxScale]

@@ -86,6 +86,9 @@ OptionSpec precision_option();
 // --no-sgbm-fusion: the mlg backend keeps its own disparity where SGBM answers (matchers/sgbm_fusion.hpp).
 OptionSpec sgbm_fusion_option();
 bool sgbm_fusion_value(const ParsedArgs& args);
+// --no-learned-refinement: the mlg backend leaves out its model file's learned full-resolution refinement.
+OptionSpec learned_refinement_option();
+bool learned_refinement_value(const ParsedArgs& args);
 int refinement_value(const ParsedArgs& args);
 
 // "LO..HI", as help strings and messages write a range (of common/setting_ranges.hpp).

@@ -12,5 +12,6 @@ int run_eval_command(int argc, char** argv);   // needs OpenCV
 int run_bench_command(int argc, char** argv);
 int run_scenes_command(int argc, char** argv);  // needs OpenCV
 int run_stream_command(int argc, char** argv);  // needs OpenCV
+int run_train_refinement_command(int argc, char** argv);  // needs OpenCV
 
 }  // namespace mlg_stereo

@@ -17,6 +17,8 @@ class ShuffledPairs : public SampleSource {
  public:
   std::string describe() const override { return description_; }
   size_t size() const { return entries_.size(); }
+  // The pairs in listing order (not the shuffled order of sample()).
+  const std::vector<StereoDatasetEntry>& entries() const { return entries_; }
 
  protected:
   explicit ShuffledPairs(uint64_t seed) : seed_(seed) {}

@@ -26,6 +26,9 @@ struct MatchOptions {
   // mlg: where SGBM (stereo_image_proc's parameters, the same range) answers and its census cost is clearly
   // lower than the network's, take SGBM's disparity (matchers/sgbm_fusion.hpp), then refine in the band.
   bool sgbm_fusion = true;
+  // mlg: after the fusion, the model file's learned full-resolution refinement (network/
+  // full_resolution_refinement.hpp) adds its bounded residual, where the file has one; false = leave it out.
+  bool learned_refinement = true;
   // Warm start (iterative backends; others ignore it): a disparity of the same view and size as the inputs
   // of match(), px, NaN where unknown, usually the previous frame's result (matchers/stereo_stream.hpp).
   cv::Mat initial_disparity;
@@ -66,6 +69,8 @@ class StereoMatcher {
   virtual int trained_max_disparity() const { return 0; }
   // Smallest image (width and height, px) the backend accepts: the automatic scale never goes below it.
   virtual int minimum_side() const { return 1; }
+  // Whether options.learned_refinement has anything to run (mlg with a model file that carries one).
+  virtual bool has_learned_refinement() const { return false; }
 };
 
 // The backend names create_matcher knows, in the order the help texts list them: the one list that the

@@ -5,6 +5,7 @@
 #include <map>
 #include <string>
 
+#include "mlg_stereo/network/full_resolution_refinement.hpp"
 #include "mlg_stereo/network/mlg_stereo_model.hpp"
 
 namespace mlg_stereo {
@@ -16,20 +17,27 @@ constexpr const char* kMetaConfig = "config";              // model_config_to_js
 // Largest disparity (px at the network's input) of the training scenes: what input_scale "auto" fits the
 // requested range into. Absent in files written before it existed.
 constexpr const char* kMetaTrainedMaxDisparity = "trained_max_disparity";
+// refinement_options_to_json() of the learned full-resolution refinement the file carries (its tensors under
+// kRefinementPrefix, trained on this network's output); absent when it has none.
+constexpr const char* kMetaRefinement = "full_resolution_refinement";
+constexpr const char* kRefinementPrefix = "full_resolution_refinement.";
 
 // A model with random weights (seeded, so runs are reproducible).
 MlgStereo create_model(const ModelConfig& config, uint64_t seed = 0);
 
-// Writes weights and buffers (BatchNorm statistics included) of `model`, and its configuration.
-void save_model(const std::string& path, MlgStereo& model, const std::map<std::string, std::string>& metadata = {});
+// Writes weights and buffers (BatchNorm statistics included) of `model`, and its configuration; with a
+// `refinement`, its weights and options too.
+void save_model(const std::string& path, MlgStereo& model, const std::map<std::string, std::string>& metadata = {},
+                FullResolutionRefinement refinement = nullptr);
 
 struct LoadedModel {
   MlgStereo model{nullptr};
+  FullResolutionRefinement refinement{nullptr};  // null when the file has none
   std::map<std::string, std::string> metadata;
 };
 
-// Strict: a missing, unexpected or wrongly shaped tensor is an error listing them by name. Errors start
-// with the path.
+// Strict: a missing, unexpected or wrongly shaped tensor is an error listing them by name (the network's
+// and, where the metadata announces one, the refinement's). Errors start with the path.
 LoadedModel load_model(const std::string& path);
 
 // Puts a DINOv2 backbone (official torch.save or Hugging Face layout) into the model's ViT, checking that

@@ -1,21 +1,30 @@
 // Learned full-resolution refinement (issue 20; docs/training.md, "A learned full-resolution refinement"):
 // after the network, the band refinement and the SGBM fusion, a small convolutional network that sees the left
 // image, the right image warped by the disparity, a narrow matching cost around it and the disparity's local
-// deviation, and adds a bounded residual, as the refinements of StereoNet and HITNet do. Not yet a stage of the
-// matcher: the module and its features, checked against a brute-force warp.
+// deviation, and adds a bounded residual, as the refinements of StereoNet and HITNet do. The features are
+// made at full resolution; the convolutions run on a grid `fold` times coarser with fold x fold pixels as
+// channels (pixel unshuffle), and the residual comes back per pixel (pixel shuffle): full-resolution detail
+// at a quarter of the cost for fold 2.
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 #include <torch/torch.h>
 
 namespace mlg_stereo {
 
 struct FullResolutionRefinementOptions {
-  int64_t channels = 32;      // of every hidden convolution (16 measured too few in the prototype)
+  int64_t channels = 32;      // of every hidden convolution
+  int64_t fold = 2;           // pixels per side folded into channels before the convolutions (1 = none)
   int64_t max_offset = 4;     // the local cost spans offsets -max_offset..max_offset px around the disparity
   double max_residual = 4.0;  // px: the residual is max_residual * tanh(.)
 };
+
+// The options as the model file's metadata stores them, and back; parsing throws std::runtime_error starting
+// with `where` on a missing key or a value out of range.
+std::string refinement_options_to_json(const FullResolutionRefinementOptions& options);
+FullResolutionRefinementOptions refinement_options_from_json(const std::string& json, const std::string& where);
 
 // Input channels of the refinement for a given max_offset: left, warped right, 2 * max_offset + 1 costs, deviation.
 int64_t refinement_feature_channels(int64_t max_offset);
@@ -30,7 +39,10 @@ torch::Tensor refinement_features(const torch::Tensor& left, const torch::Tensor
 class FullResolutionRefinementImpl : public torch::nn::Module {
  public:
   explicit FullResolutionRefinementImpl(const FullResolutionRefinementOptions& options = {});
-  // features (refinement_features) -> residual B x 1 x H x W px, |residual| < max_residual.
+  // features (refinement_features, any H x W) -> residual B x 1 x H x W px, |residual| < max_residual, in the
+  // features' dtype; the convolutions run in the weights' dtype (bf16 weights: bf16 convolutions, 3.5x faster
+  // than fp32 on AVX512-BF16 CPUs). Under torch::InferenceMode the activations are updated in place (fewer
+  // fresh buffers: on this class of machine page faults on new allocations cost more than the convolutions).
   torch::Tensor residual(const torch::Tensor& features);
   // left, right, disparity as refinement_features -> the refined disparity B x 1 x H x W.
   torch::Tensor forward(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& disparity);

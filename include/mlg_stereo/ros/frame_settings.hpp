@@ -15,6 +15,7 @@ struct FrameSettings {
   int iterations = live_camera::kIterations;  // refinement iterations of iterative matchers, 1..64
   int refinement_radius = ranges::kDefaultRefinementRadius;          // mlg: band of the full-resolution refinement, matched px, 0..16, 0 = off
   bool sgbm_fusion = true;             // mlg: SGBM's disparity where it answers and matches clearly better
+  bool learned_refinement = true;      // mlg: the model file's learned full-resolution refinement, where it has one
   int max_disparity = 256;            // search range in input-image pixels, [16, 3072]
   double input_scale = 0.0;           // resize before matching, [0.1, 1], or 0 = automatic (kAutomaticScale)
   double min_depth = 0.0;             // metres

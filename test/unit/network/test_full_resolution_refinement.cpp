@@ -1,5 +1,6 @@
 // The learned full-resolution refinement: its features against a brute-force warp and box means, its residual
-// bound, that it can learn to correct a sub-pixel offset on a textured pair, and its shape errors.
+// bound, the folded grid, the in-place and bf16 inference paths against the fp32 training one, its options and
+// model file round trips, and its shape errors (its training: test/unit/training/test_refinement_trainer.cpp).
 #include <cmath>
 #include <iostream>
 #include <stdexcept>
@@ -7,7 +8,11 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/full_resolution_refinement.hpp"
+#include "mlg_stereo/network/model_config.hpp"
+#include "mlg_stereo/weights/safetensors.hpp"
+#include "../test_support.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -77,37 +82,111 @@ TEST(FullResolutionRefinement, ResidualIsBoundedAndNothingWhenTheLastLayerIsZero
   EXPECT_GT(residual.abs().max().item<double>(), 1.0);
 }
 
-TEST(FullResolutionRefinement, LearnsToCorrectASubPixelOffsetOnATexturedPair) {
-  torch::manual_seed(5);
-  const int64_t h = 24, w = 48;
-  const double true_disparity = 6.0;
-  // A smooth random texture; the right view is the left one shifted by exactly 6 px: right(x - 6) = left(x).
-  const auto coarse = torch::rand({1, 1, h / 4 + 1, (w + 16) / 4 + 1});
-  const auto texture = torch::nn::functional::interpolate(
-      coarse, torch::nn::functional::InterpolateFuncOptions().size(std::vector<int64_t>{h, w + 16}).mode(torch::kBilinear)
-                  .align_corners(true));
-  const auto left = texture.narrow(3, 8, w).contiguous(), right = texture.narrow(3, 8 + 6, w).contiguous();
+TEST(FullResolutionRefinement, FoldedGridGivesEveryPixelItsOwnResidualAtAnySize) {
+  torch::manual_seed(6);
+  FullResolutionRefinementOptions options;
+  options.channels = 8;
+  options.fold = 2;
+  FullResolutionRefinement net(options);
+  const int64_t h = 13, w = 21;  // odd: the fold pads to 14 x 22 and crops back
+  const auto f = refinement_features(torch::rand({1, 1, h, w}), torch::rand({1, 1, h, w}),
+                                     torch::rand({1, 1, h, w}) * 4, options.max_offset);
+  torch::NoGradGuard no_grad;
+  const auto r = net->residual(f);
+  ASSERT_EQ(r.sizes(), (std::vector<int64_t>{1, 1, h, w}));
+  // The four pixels of one 2 x 2 cell share the coarse grid point but not their residual.
+  const auto cell = r[0][0].slice(0, 4, 6).slice(1, 6, 8).flatten();
+  EXPECT_GT((cell - cell[0]).abs().max().item<double>(), 1e-6) << cell;
+}
+
+TEST(FullResolutionRefinement, InPlaceInferenceEqualsTheTrainingPath) {
+  torch::manual_seed(7);
   FullResolutionRefinementOptions options;
   options.channels = 8;
   FullResolutionRefinement net(options);
-  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(3e-3));
-  const auto error_of = [&](const torch::Tensor& start) {
+  const auto f = refinement_features(torch::rand({1, 1, 20, 30}), torch::rand({1, 1, 20, 30}),
+                                     torch::rand({1, 1, 20, 30}) * 4, options.max_offset);
+  torch::Tensor reference, in_place;
+  {
     torch::NoGradGuard no_grad;
-    return (net->forward(left, right, start) - true_disparity).abs().narrow(3, 8, w - 16).mean().item<double>();
-  };
-  const auto test_start = torch::full({1, 1, h, w}, true_disparity + 0.7);
-  const double before = error_of(test_start);
-  for (int step = 0; step < 300; ++step) {
-    const auto start = true_disparity + (torch::rand({1, 1, 1, 1}) * 3 - 1.5).expand({1, 1, h, w});
-    const auto loss = (net->forward(left, right, start) - true_disparity).abs().narrow(3, 8, w - 16).mean();
-    adam.zero_grad();
-    loss.backward();
-    adam.step();
+    reference = net->residual(f);
   }
-  const double after = error_of(test_start);
-  std::cout << "0.7 px off: " << before << " px before training, " << after << " px after\n";
-  EXPECT_LT(after, 0.3) << "started 0.7 px off: before training " << before << " px, after " << after << " px";
-  EXPECT_LT(after, before);
+  {
+    torch::InferenceMode guard;
+    in_place = net->residual(f);
+  }
+  EXPECT_TRUE(torch::allclose(reference, in_place, 1e-5, 1e-6));
+  EXPECT_GT(reference.abs().max().item<double>(), 1e-3);  // not trivially equal
+}
+
+// The mlg backend runs the convolutions in bf16 where its feature network does: the residual must stay a
+// small fraction of a pixel from fp32's.
+TEST(FullResolutionRefinement, Bf16ConvolutionsStayCloseToFp32) {
+  torch::manual_seed(9);
+  FullResolutionRefinementOptions options;
+  options.channels = 16;
+  FullResolutionRefinement net(options);
+  const auto f = refinement_features(torch::rand({1, 1, 40, 60}), torch::rand({1, 1, 40, 60}),
+                                     torch::rand({1, 1, 40, 60}) * 4, options.max_offset);
+  torch::InferenceMode guard;
+  const auto fp32 = net->residual(f);
+  net->to(torch::kBFloat16);
+  const auto bf16 = net->residual(f);
+  EXPECT_EQ(bf16.scalar_type(), torch::kFloat32);  // the features' dtype
+  const double mean = (bf16 - fp32).abs().mean().item<double>(), max = (bf16 - fp32).abs().max().item<double>();
+  std::cout << "bf16 against fp32: mean " << mean << " px, max " << max << " px (residual up to "
+            << fp32.abs().max().item<double>() << " px)\n";
+  EXPECT_LT(mean, 0.02);
+  EXPECT_LT(max, 0.1);
+  EXPECT_GT(fp32.abs().max().item<double>(), 0.05);  // a residual to compare
+}
+
+TEST(FullResolutionRefinement, OptionsRoundTripAndBadValuesNameTheSource) {
+  FullResolutionRefinementOptions o;
+  o.channels = 24, o.fold = 3, o.max_offset = 2, o.max_residual = 2.5;
+  const auto back = refinement_options_from_json(refinement_options_to_json(o), "here");
+  EXPECT_EQ(back.channels, 24);
+  EXPECT_EQ(back.fold, 3);
+  EXPECT_EQ(back.max_offset, 2);
+  EXPECT_DOUBLE_EQ(back.max_residual, 2.5);
+  try {
+    refinement_options_from_json(R"({"channels": 0, "fold": 2, "max_offset": 4, "max_residual": 4})", "m.safetensors");
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("m.safetensors"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(refinement_options_from_json(R"({"channels": 8})", "m"), std::runtime_error);
+}
+
+TEST(FullResolutionRefinement, ModelFileCarriesItAndRefusesOrphanTensors) {
+  const test::ScratchDir dir;
+  auto model = create_model(load_builtin_config("tiny"), 1);
+  FullResolutionRefinementOptions options;
+  options.channels = 8;
+  torch::manual_seed(8);
+  FullResolutionRefinement refinement(options);
+  const auto path = dir.file("with.safetensors");
+  save_model(path, model, {}, refinement);
+  const auto loaded = load_model(path);
+  ASSERT_TRUE(loaded.refinement);
+  EXPECT_EQ(loaded.refinement->options().channels, 8);
+  const auto a = refinement->named_parameters(), b = loaded.refinement->named_parameters();
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& item : a) EXPECT_TRUE(torch::equal(item.value(), b[item.key()])) << item.key();
+
+  save_model(dir.file("without.safetensors"), model);
+  EXPECT_FALSE(load_model(dir.file("without.safetensors")).refinement);
+
+  auto file = load_safetensors(path);  // the tensors without the metadata that builds them
+  file.metadata.erase(kMetaRefinement);
+  save_safetensors(dir.file("orphan.safetensors"), file.tensors, file.metadata);
+  try {
+    load_model(dir.file("orphan.safetensors"));
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("orphan.safetensors"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(kMetaRefinement), std::string::npos) << e.what();
+  }
 }
 
 TEST(FullResolutionRefinement, MismatchedShapesNameThemselves) {

@@ -1,0 +1,46 @@
+#include "mlg_stereo/matchers/learned_refinement.hpp"
+
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+namespace mlg_stereo {
+namespace {
+
+// CV_8UC1 -> 1 x 1 x H x W float in [0, 1] on `device`.
+torch::Tensor unit_image(const cv::Mat& grey, const torch::Device& device) {
+  cv::Mat f;
+  grey.convertTo(f, CV_32F, 1.0 / 255.0);
+  return torch::from_blob(f.data, {1, 1, f.rows, f.cols}, torch::kFloat32).clone().to(device);
+}
+
+void check(const cv::Mat& grey_left, const cv::Mat& grey_right, const cv::Mat& disparity) {
+  if (grey_left.type() != CV_8UC1 || grey_right.type() != CV_8UC1 || grey_left.size() != grey_right.size()) {
+    throw std::invalid_argument("learned refinement: left and right must be CV_8UC1 of one size");
+  }
+  if (disparity.type() != CV_32FC1 || disparity.size() != grey_left.size()) {
+    throw std::invalid_argument("learned refinement: disparity must be CV_32FC1 of the images' size " +
+                                std::to_string(grey_left.cols) + "x" + std::to_string(grey_left.rows));
+  }
+}
+
+}  // namespace
+
+cv::Mat apply_learned_refinement(FullResolutionRefinement& refinement, const cv::Mat& grey_left,
+                                 const cv::Mat& grey_right, const cv::Mat& disparity) {
+  check(grey_left, grey_right, disparity);
+  const auto parameters = refinement->parameters();
+  const auto device = parameters.empty() ? torch::Device(torch::kCPU) : parameters.front().device();
+  torch::InferenceMode guard;
+  const cv::Mat dense = disparity.isContinuous() ? disparity : disparity.clone();
+  const auto d = torch::from_blob(dense.data, {1, 1, dense.rows, dense.cols}, torch::kFloat32).clone();
+  const auto known = torch::isfinite(d);
+  const auto start = torch::where(known, d, torch::zeros_like(d)).to(device);  // 1 x 1 x H x W, finite
+  auto refined = refinement->forward(unit_image(grey_left, device), unit_image(grey_right, device), start);
+  refined = torch::where(known, refined.to(torch::kCPU), d).contiguous();
+  cv::Mat out(disparity.rows, disparity.cols, CV_32FC1);
+  std::memcpy(out.data, refined.data_ptr<float>(), sizeof(float) * static_cast<size_t>(refined.numel()));
+  return out;
+}
+
+}  // namespace mlg_stereo

@@ -1,0 +1,77 @@
+// The learned refinement as the mlg backend's last stage: on OpenCV images it adds the network's residual and
+// keeps NaN, and a model file that carries one runs it unless MatchOptions::learned_refinement is off.
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "mlg_stereo/matchers/learned_refinement.hpp"
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "mlg_stereo/model/model_file.hpp"
+#include "mlg_stereo/network/model_config.hpp"
+#include "synthetic_pairs.hpp"
+#include "../test_support.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+// A refinement whose residual is exactly `px` everywhere: last layer zero, its bias tanh^-1(px / 4).
+FullResolutionRefinement constant_refinement(double px) {
+  FullResolutionRefinementOptions options;
+  options.channels = 8;
+  FullResolutionRefinement net(options);
+  torch::NoGradGuard no_grad;
+  for (auto& p : net->named_parameters()) {
+    if (p.key() == "out.weight") p.value().zero_();
+    if (p.key() == "out.bias") p.value().fill_(std::atanh(px / options.max_residual));
+  }
+  net->eval();
+  return net;
+}
+
+TEST(LearnedRefinement, AddsTheResidualAndKeepsUnknownPixels) {
+  cv::Mat left, right;
+  test::make_shifted_pair(50, 30, 3, CV_8UC1, left, right);
+  cv::Mat disparity(30, 50, CV_32FC1, cv::Scalar(3.0f));
+  disparity.at<float>(4, 7) = std::nanf("");
+  auto net = constant_refinement(0.75);
+  const cv::Mat out = apply_learned_refinement(net, left, right, disparity);
+  ASSERT_EQ(out.size(), disparity.size());
+  EXPECT_TRUE(std::isnan(out.at<float>(4, 7)));
+  EXPECT_NEAR(out.at<float>(0, 0), 3.75, 1e-5);
+  EXPECT_NEAR(out.at<float>(29, 49), 3.75, 1e-5);
+  EXPECT_THROW(apply_learned_refinement(net, left, right, cv::Mat(30, 49, CV_32FC1)), std::invalid_argument);
+  EXPECT_THROW(apply_learned_refinement(net, left, cv::Mat(30, 50, CV_8UC3), disparity), std::invalid_argument);
+}
+
+TEST(LearnedRefinement, RunsInTheMlgBackendUnlessSwitchedOff) {
+  const test::ScratchDir dir;
+  auto model = create_model(load_builtin_config("tiny"), 3);
+  save_model(dir.file("refined.safetensors"), model, {}, constant_refinement(1.0));
+  save_model(dir.file("plain.safetensors"), model);
+  MatcherSpec spec;
+  spec.model = dir.file("refined.safetensors");
+  spec.num_threads = 2;
+  spec.precision = "fp32";
+  const auto matcher = create_matcher(spec);
+  EXPECT_TRUE(matcher->has_learned_refinement());
+  spec.model = dir.file("plain.safetensors");
+  EXPECT_FALSE(create_matcher(spec)->has_learned_refinement());
+  cv::Mat left, right;
+  test::make_shifted_pair(96, 64, 4, CV_8UC1, left, right);
+  MatchOptions options;
+  options.iterations = 2;
+  options.max_disparity = 32;
+  const cv::Mat with = matcher->match(left, right, options).disparity;
+  options.learned_refinement = false;
+  const cv::Mat without = matcher->match(left, right, options).disparity;
+  cv::Mat finite = (without == without);  // NaN != NaN
+  ASSERT_GT(cv::countNonZero(finite), 0);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(cv::Mat(with - without), &lo, &hi, nullptr, nullptr, finite);
+  EXPECT_NEAR(lo, 1.0, 1e-4);
+  EXPECT_NEAR(hi, 1.0, 1e-4);
+}
+
+}  // namespace
+}  // namespace mlg_stereo
