@@ -1,8 +1,8 @@
 // Accuracy regression of the shipped default model on a real pair every machine can get: the Middlebury
-// 2006 Aloe pair of Debian's opencv-doc, at half size (641x555, ground truth up to 106 px) with the
-// command line's defaults (range 128 as the scene publishes it at this size, scale auto, 32 iterations,
-// refinement and SGBM fusion on, precision auto), scored on the pixels SGBM answers at the same range and on
-// every ground-truth pixel.
+// 2006 Aloe pair of Debian's opencv-doc, at half size (641x555, ground truth up to 106 px) and at full size
+// (1282x1110, up to 211 px), with the command line's defaults (the range the scene publishes at that size,
+// scale auto, 32 iterations, band refinement, SGBM fusion and learned refinement on, precision auto), scored
+// on the pixels SGBM answers at the same range and on every ground-truth pixel.
 // The thresholds come from the measured figures (docs/training.md) with a margin for libtorch versions and
 // CPUs; a model or refinement that loses its precision fails here.
 #include <cmath>
@@ -19,12 +19,13 @@ namespace mlg_stereo {
 namespace {
 
 const char* const kAloe = "/usr/share/doc/opencv-doc/examples/data";
-// Measured with the shipped model, refinement and fusion (README, test set: Aloe half size; SGBM 4.80 and
-// 36.23); the limits leave 1.5 points of margin. Without the fusion the same model scores 5.77 and 15.18,
-// without refinement and fusion 14.13 where SGBM answers and 23.52 overall: losing the refinement fails here,
-// and so does losing the fusion where SGBM answers.
-constexpr double kMeasuredBad2WhereSgbmAnswers = 3.95, kMaxBad2WhereSgbmAnswers = kMeasuredBad2WhereSgbmAnswers + 1.5;
-constexpr double kMeasuredBad2All = 13.96, kMaxBad2All = kMeasuredBad2All + 1.5;
+// Measured with the shipped model, band refinement, fusion and learned refinement (README, test set: Aloe half
+// size, out/eval_v13; SGBM 4.80 and 36.23); the limits leave 1.5 points of margin. Without the learned
+// refinement the same network scored 3.95 and 13.96 (it pays at full size, not here), without the fusion 5.77
+// and 15.18, without band refinement and fusion 14.13 where SGBM answers and 23.52 overall: losing the band
+// refinement fails here, and so does losing the fusion where SGBM answers.
+constexpr double kMeasuredBad2WhereSgbmAnswers = 3.96, kMaxBad2WhereSgbmAnswers = kMeasuredBad2WhereSgbmAnswers + 1.5;
+constexpr double kMeasuredBad2All = 14.07, kMaxBad2All = kMeasuredBad2All + 1.5;
 
 struct Bad2 {
   double all = 0;           // % of ground-truth pixels off by > 2 px or without an estimate
@@ -51,25 +52,49 @@ cv::Mat half(const cv::Mat& image) {
   return out;
 }
 
-TEST(AloeAccuracy, DefaultModelIsPreciseWhereSgbmAnswersAndDenseElsewhere) {
+struct AloePair {
+  cv::Mat left, right, truth;  // truth CV_32FC1 px, 0 unknown
+  int range = 0;               // as the scene publishes it at this size
+};
+
+// The pair at full size (1282x1110, range 256) or half size (641x555, range 128); empty when opencv-doc is
+// absent.
+AloePair aloe(bool half_size) {
   const std::string dir = kAloe;
-  if (!std::filesystem::exists(dir + "/aloeGT.png")) {
-    GTEST_SKIP() << dir << "/aloeGT.png is absent: apt-get install opencv-doc (scripts/install_deps.sh does)";
+  AloePair p;
+  if (!std::filesystem::exists(dir + "/aloeGT.png")) return p;
+  p.left = cv::imread(dir + "/aloeL.jpg"), p.right = cv::imread(dir + "/aloeR.jpg");
+  const cv::Mat gt = cv::imread(dir + "/aloeGT.png", cv::IMREAD_GRAYSCALE);
+  p.range = half_size ? 128 : 256;
+  if (!half_size) {
+    gt.convertTo(p.truth, CV_32F);
+    return p;
   }
-  if (find_default_model().empty()) GTEST_SKIP() << "the shipped model is not installed beside this build";
-  const cv::Mat left = half(cv::imread(dir + "/aloeL.jpg")), right = half(cv::imread(dir + "/aloeR.jpg"));
-  cv::Mat truth;
-  cv::resize(cv::imread(dir + "/aloeGT.png", cv::IMREAD_GRAYSCALE), truth, left.size(), 0, 0, cv::INTER_NEAREST);
-  truth.convertTo(truth, CV_32F, 0.5);  // half-size disparities; 0 stays unknown
-  MatchOptions options;
-  options.max_disparity = 128;
-  MatcherSpec sgbm_spec;
-  sgbm_spec.backend = "sgbm";
-  const cv::Mat sgbm = match_input_range(*create_matcher(sgbm_spec), left, right, options, kAutomaticScale).result.disparity;
+  p.left = half(p.left), p.right = half(p.right);
+  cv::resize(gt, p.truth, p.left.size(), 0, 0, cv::INTER_NEAREST);
+  p.truth.convertTo(p.truth, CV_32F, 0.5);  // half-size disparities; 0 stays unknown
+  return p;
+}
+
+cv::Mat match(const std::string& backend, const AloePair& p, bool learned_refinement = true) {
   MatcherSpec spec;
+  spec.backend = backend;
   spec.num_threads = 2;
-  const cv::Mat mlg = match_input_range(*create_matcher(spec), left, right, options, kAutomaticScale).result.disparity;
-  const Bad2 net = bad_2(mlg, truth, sgbm), reference = bad_2(sgbm, truth, sgbm);
+  MatchOptions options;
+  options.max_disparity = p.range;
+  options.learned_refinement = learned_refinement;
+  return match_input_range(*create_matcher(spec), p.left, p.right, options, kAutomaticScale).result.disparity;
+}
+
+#define SKIP_WITHOUT_ALOE_OR_MODEL(pair)                                                                         \
+  if ((pair).left.empty()) GTEST_SKIP() << kAloe << "/aloeGT.png is absent: apt-get install opencv-doc (scripts/install_deps.sh does)"; \
+  if (find_default_model().empty()) GTEST_SKIP() << "the shipped model is not installed beside this build"
+
+TEST(AloeAccuracy, DefaultModelIsPreciseWhereSgbmAnswersAndDenseElsewhere) {
+  const AloePair pair = aloe(true);
+  SKIP_WITHOUT_ALOE_OR_MODEL(pair);
+  const cv::Mat sgbm = match("sgbm", pair), mlg = match("mlg", pair);
+  const Bad2 net = bad_2(mlg, pair.truth, sgbm), reference = bad_2(sgbm, pair.truth, sgbm);
   RecordProperty("mlg_bad2_all", std::to_string(net.all));
   RecordProperty("mlg_bad2_sgbm_answers", std::to_string(net.sgbm_answers));
   std::cout << "Aloe half size, bad-2 %: mlg " << net.all << " (where SGBM answers " << net.sgbm_answers << "), SGBM "
@@ -78,6 +103,24 @@ TEST(AloeAccuracy, DefaultModelIsPreciseWhereSgbmAnswersAndDenseElsewhere) {
   EXPECT_LT(net.all, kMaxBad2All) << "measured " << kMeasuredBad2All;
   EXPECT_LT(net.all, 0.6 * reference.all) << "dense: well below SGBM with its holes counted";
   EXPECT_LE(net.sgbm_answers, reference.sgbm_answers) << "as precise as SGBM where SGBM answers";
+}
+
+// At full size the learned full-resolution refinement is what brings the default to SGBM's precision where
+// SGBM answers (out/eval_v13: 3.65 with it, 4.03 without, SGBM 3.68): losing it fails here.
+constexpr double kMeasuredFullSizeWhereSgbmAnswers = 3.65, kMeasuredFullSizeWithoutLearned = 4.03;
+
+TEST(AloeAccuracy, LearnedRefinementMakesTheFullSizePairPreciseWhereSgbmAnswers) {
+  const AloePair pair = aloe(false);
+  SKIP_WITHOUT_ALOE_OR_MODEL(pair);
+  const cv::Mat sgbm = match("sgbm", pair);
+  const Bad2 with = bad_2(match("mlg", pair), pair.truth, sgbm);
+  const Bad2 without = bad_2(match("mlg", pair, false), pair.truth, sgbm);
+  std::cout << "Aloe full size, bad-2 % where SGBM answers: " << with.sgbm_answers << " with the learned refinement, "
+            << without.sgbm_answers << " without; overall " << with.all << " and " << without.all << "\n";
+  EXPECT_LT(with.sgbm_answers, kMeasuredFullSizeWhereSgbmAnswers + 0.25);
+  EXPECT_LT(with.sgbm_answers, without.sgbm_answers - 0.2) << "measured " << kMeasuredFullSizeWhereSgbmAnswers
+                                                           << " against " << kMeasuredFullSizeWithoutLearned;
+  EXPECT_LE(with.all, without.all);
 }
 
 }  // namespace

@@ -57,6 +57,15 @@ TEST(ShippedModels, DefaultModelMatchesHeldOutScenes) {
   expect_matches_held_out_scenes("default", "mlg_stereo_default.safetensors");
 }
 
+// The default's precision depends on its learned full-resolution refinement (docs/training.md): a file
+// replaced by one without it would run, but coarser.
+TEST(ShippedModels, DefaultModelCarriesItsLearnedRefinement) {
+  const auto loaded = load_model(shipped("mlg_stereo_default.safetensors"));
+  ASSERT_TRUE(loaded.refinement) << "models/mlg_stereo_default.safetensors has no learned refinement";
+  EXPECT_EQ(loaded.refinement->options().channels, 48);
+  EXPECT_EQ(loaded.refinement->options().fold, 2);
+}
+
 TEST(ShippedModels, AnUntrainedModelFailsTheSameCheck) {
   // What the test above would see from a file of random weights: the bounds are not loose.
   const auto path = (std::filesystem::temp_directory_path() / "mlg_untrained_tiny_fast.safetensors").string();
