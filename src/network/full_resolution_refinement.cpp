@@ -1,7 +1,11 @@
 #include "mlg_stereo/network/full_resolution_refinement.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
+
+#include <ATen/Parallel.h>
 
 #include "mlg_stereo/common/json.hpp"
 
@@ -24,6 +28,110 @@ torch::Tensor sample_along_rows(const torch::Tensor& image, const torch::Tensor&
   const auto i0 = x0.to(torch::kLong);
   const auto i1 = (i0 + 1).clamp_max(w - 1);
   return image.gather(3, i0) * (1 - a) + image.gather(3, i1) * a;
+}
+
+// The CPU fast path of refinement_features for float tensors without autograd: one pass over the pixels warps
+// the right image at every offset. The offsets are whole pixels, so every offset shares a pixel's interpolation
+// weight and only its two neighbours' indices move; indices are clamped to the row, which is
+// sample_along_rows' border rule. warped0: B x 1 x H x W; differences: B x (2 k + 1) x H x W, |left - warped|.
+void warp_differences_cpu(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& disparity,
+                          int64_t k, float* warped0, float* differences) {
+  const int64_t h = left.size(2), w = left.size(3), n = 2 * k + 1, plane = h * w;
+  const float* l = left.data_ptr<float>();
+  const float* r = right.data_ptr<float>();
+  const float* d = disparity.data_ptr<float>();
+  const float lowest = -static_cast<float>(w + k + 2), highest = static_cast<float>(2 * w + k + 2);
+  at::parallel_for(0, left.size(0) * h, 16, [&](int64_t begin, int64_t end) {
+    for (int64_t row = begin; row < end; ++row) {
+      const int64_t offset = row * w;
+      const float* rr = r + offset;
+      float* dr = differences + (row / h) * n * plane + (row % h) * w;
+      for (int64_t x = 0; x < w; ++x) {
+        float p = static_cast<float>(x) - d[offset + x];
+        if (!(p > lowest)) p = lowest;  // also NaN: a far, clamped sample rather than an undefined index
+        if (p > highest) p = highest;
+        const float base = std::floor(p), a = p - base;
+        const float lx = l[offset + x];
+        for (int64_t i = 0; i < n; ++i) {  // offset o = i - k samples at p - o
+          const int64_t i0 = static_cast<int64_t>(base) - (i - k);
+          const float v0 = rr[std::min(std::max<int64_t>(i0, 0), w - 1)];
+          const float v1 = rr[std::min(std::max<int64_t>(i0 + 1, 0), w - 1)];
+          const float v = v0 + a * (v1 - v0);
+          if (i == k) warped0[offset + x] = v;
+          dr[i * plane + x] = std::abs(lx - v);
+        }
+      }
+    }
+  });
+}
+
+// dst = scale x the 3x3 mean of src (h x w, zeros outside, / 9 as avg_pool2d's count_include_pad); src is
+// overwritten with its horizontal sums.
+void box3_mean(float* src, float* dst, int64_t h, int64_t w, float scale) {
+  for (int64_t y = 0; y < h; ++y) {
+    float* row = src + y * w;
+    float previous = 0;
+    for (int64_t x = 0; x < w; ++x) {
+      const float here = row[x];
+      row[x] = previous + here + (x + 1 < w ? row[x + 1] : 0.f);
+      previous = here;
+    }
+  }
+  const float s = scale / 9.f;
+  for (int64_t y = 0; y < h; ++y) {
+    const float* above = y > 0 ? src + (y - 1) * w : nullptr;
+    const float* below = y + 1 < h ? src + (y + 1) * w : nullptr;
+    const float* row = src + y * w;
+    float* out = dst + y * w;
+    for (int64_t x = 0; x < w; ++x) out[x] = s * (row[x] + (above ? above[x] : 0.f) + (below ? below[x] : 0.f));
+  }
+}
+
+// refinement_features on the CPU path: B x (2 k + 4) x H x W written in place, no concatenation.
+torch::Tensor features_cpu(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& disparity,
+                           int64_t k, const torch::Tensor& deviation) {
+  const int64_t b = left.size(0), h = left.size(2), w = left.size(3), n = 2 * k + 1, c = n + 3;
+  auto out = torch::empty({b, c, h, w}, left.options());
+  auto differences = torch::empty({b, n, h, w}, left.options());
+  out.slice(1, 0, 1).copy_(left);
+  out.slice(1, c - 1, c).copy_(deviation);
+  float* o = out.data_ptr<float>();
+  float* diff = differences.data_ptr<float>();
+  const int64_t plane = h * w;
+  // warped0 goes to channel 1 of the first image; the others' follow their own planes
+  for (int64_t i = 0; i < b; ++i) {
+    warp_differences_cpu(left.slice(0, i, i + 1), right.slice(0, i, i + 1), disparity.slice(0, i, i + 1), k,
+                         o + (i * c + 1) * plane, diff + i * n * plane);
+  }
+  at::parallel_for(0, b * n, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t p = begin; p < end; ++p) {
+      box3_mean(diff + p * plane, o + ((p / n) * c + 2 + p % n) * plane, h, w, 10.f);
+    }
+  });
+  return out;
+}
+
+bool use_cpu_kernel(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& disparity) {
+  for (const auto* t : {&left, &right, &disparity}) {
+    if (!t->is_cpu() || t->scalar_type() != torch::kFloat32 || !t->is_contiguous() || t->requires_grad()) return false;
+  }
+  return true;
+}
+
+// F::pixel_unshuffle: B x C x H x W (H, W multiples of u) -> B x C u^2 x H / u x W / u, channel c u^2 + i u + j
+// holding pixel (y u + i, x u + j); then the cast to `dtype`, in channels-last memory when `channels_last`
+// (oneDNN's layout on the CPU: no reorders in the convolutions). Copying the permuted view in fp32 first is
+// the fast order here (a strided copy into bf16 or channels-last directly is 3-10x slower).
+torch::Tensor unshuffled(const torch::Tensor& x, int64_t u, torch::ScalarType dtype, bool channels_last) {
+  const auto b = x.size(0), c = x.size(1), h = x.size(2) / u, w = x.size(3) / u;
+  auto y = x;
+  if (u > 1) {
+    y = torch::empty({b, c, u, u, h, w}, x.options())
+            .copy_(x.view({b, c, h, u, w, u}).permute({0, 1, 3, 5, 2, 4}))
+            .view({b, c * u * u, h, w});
+  }
+  y = y.to(dtype);
+  return channels_last ? y.contiguous(at::MemoryFormat::ChannelsLast) : y;
 }
 
 std::string described(const torch::Tensor& t) {
@@ -80,6 +188,9 @@ int64_t refinement_feature_channels(int64_t max_offset) { return 2 * max_offset 
 torch::Tensor refinement_features(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& disparity,
                                   int64_t max_offset) {
   check_inputs(left, right, disparity);
+  const auto mean = F::avg_pool2d(disparity, F::AvgPool2dFuncOptions(5).stride(1).padding(2));
+  const auto deviation = (disparity - mean).clamp(-8, 8) / 8.0;
+  if (use_cpu_kernel(left, right, disparity)) return features_cpu(left, right, disparity, max_offset, deviation);
   const auto w = left.size(3);
   const auto xs = torch::arange(w, left.options()).view({1, 1, 1, w});
   std::vector<torch::Tensor> channels{left, sample_along_rows(right, xs - disparity)};
@@ -87,8 +198,7 @@ torch::Tensor refinement_features(const torch::Tensor& left, const torch::Tensor
     const auto warped = sample_along_rows(right, xs - disparity - static_cast<double>(o));
     channels.push_back(10.0 * F::avg_pool2d((left - warped).abs(), F::AvgPool2dFuncOptions(3).stride(1).padding(1)));
   }
-  const auto mean = F::avg_pool2d(disparity, F::AvgPool2dFuncOptions(5).stride(1).padding(2));
-  channels.push_back((disparity - mean).clamp(-8, 8) / 8.0);
+  channels.push_back(deviation);
   return torch::cat(channels, 1);  // B x (2 * max_offset + 4) x H x W
 }
 
@@ -112,12 +222,11 @@ torch::Tensor FullResolutionRefinementImpl::residual(const torch::Tensor& featur
   const auto u = options_.fold;
   const auto h = features.size(2), w = features.size(3);
   auto x = features;
-  if (u > 1) {  // B x C x H x W -> B x C u^2 x ceil(H / u) x ceil(W / u), the edges replicated to a multiple of u
+  if (h % u != 0 || w % u != 0) {  // the edges replicated to a multiple of u
     x = F::pad(x, F::PadFuncOptions({0, (u - w % u) % u, 0, (u - h % u) % u}).mode(torch::kReplicate));
-    x = F::pixel_unshuffle(x, F::PixelUnshuffleFuncOptions(u));
   }
-  x = x.to(input_->weight.scalar_type());                             // bf16 where the weights are (CPU inference)
-  if (x.is_cpu()) x = x.contiguous(at::MemoryFormat::ChannelsLast);  // oneDNN's layout: no reorders
+  // B x C x H x W -> B x C u^2 x ceil(H / u) x ceil(W / u), in the weights' dtype (bf16 for CPU inference)
+  x = unshuffled(x, u, input_->weight.scalar_type(), x.is_cpu());
   const bool in_place = c10::InferenceMode::is_enabled();
   auto hidden = leaky(input_(x), in_place);  // B x channels x H/u x W/u
   for (const auto& block : *blocks_) {

@@ -1,8 +1,10 @@
 // The learned full-resolution refinement: its features against a brute-force warp and box means, its residual
-// bound, the folded grid, the in-place and bf16 inference paths against the fp32 training one, its options and
+// bound, the CPU kernel against the tensor path, the folded grid against libtorch's pixel_unshuffle, the in-place and bf16 inference paths against the fp32 training one, its options and
 // model file round trips, and its shape errors (its training: test/unit/training/test_refinement_trainer.cpp).
 #include <cmath>
 #include <iostream>
+#include <map>
+#include <memory>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
@@ -64,6 +66,22 @@ TEST(FullResolutionRefinement, FeaturesMatchABruteForceWarpAndBoxMeans) {
   }
 }
 
+// The CPU kernel (float, no autograd) and the tensor path (any other input: here double) are two writings of one
+// definition; two images, so the kernel's per-image planes are checked too, and disparities that leave the image.
+TEST(FullResolutionRefinement, CpuKernelFeaturesEqualTheTensorPath) {
+  torch::manual_seed(13);
+  const int64_t h = 17, w = 40, max_offset = 4;
+  const auto left = torch::rand({2, 1, h, w}), right = torch::rand({2, 1, h, w});
+  const auto disparity = torch::rand({2, 1, h, w}) * 60 - 10;
+  const auto kernel = refinement_features(left, right, disparity, max_offset);
+  const auto tensor_path = refinement_features(left.to(torch::kFloat64), right.to(torch::kFloat64),
+                                               disparity.to(torch::kFloat64), max_offset);
+  ASSERT_EQ(kernel.scalar_type(), torch::kFloat32);
+  ASSERT_EQ(tensor_path.scalar_type(), torch::kFloat64);
+  EXPECT_LT((kernel.to(torch::kFloat64) - tensor_path).abs().max().item<double>(), 1e-4);
+  EXPECT_GT((kernel[0] - kernel[1]).abs().max().item<double>(), 0.1);  // the two images' features differ
+}
+
 TEST(FullResolutionRefinement, ResidualIsBoundedAndNothingWhenTheLastLayerIsZero) {
   torch::manual_seed(4);
   FullResolutionRefinementOptions options;
@@ -97,6 +115,36 @@ TEST(FullResolutionRefinement, FoldedGridGivesEveryPixelItsOwnResidualAtAnySize)
   // The four pixels of one 2 x 2 cell share the coarse grid point but not their residual.
   const auto cell = r[0][0].slice(0, 4, 6).slice(1, 6, 8).flatten();
   EXPECT_GT((cell - cell[0]).abs().max().item<double>(), 1e-6) << cell;
+}
+
+// The folded grid written out with libtorch's own pad, pixel_unshuffle and pixel_shuffle around the module's
+// layers: the channel order of the fold is the one the shipped weights were trained with.
+TEST(FullResolutionRefinement, FoldIsLibtorchsPixelUnshuffle) {
+  namespace F = torch::nn::functional;
+  torch::manual_seed(14);
+  FullResolutionRefinementOptions options;
+  options.channels = 8;
+  options.fold = 2;
+  FullResolutionRefinement net(options);
+  torch::NoGradGuard no_grad;
+  std::map<std::string, torch::nn::Conv2d> conv;
+  for (const auto& m : net->named_modules("", false)) {
+    if (auto c = std::dynamic_pointer_cast<torch::nn::Conv2dImpl>(m.value())) conv.emplace(m.key(), torch::nn::Conv2d(c));
+  }
+  const auto leaky = [](const torch::Tensor& x) { return F::leaky_relu(x, F::LeakyReLUFuncOptions().negative_slope(0.2)); };
+  for (const auto& size : {std::pair<int64_t, int64_t>{12, 18}, {13, 21}}) {
+    const int64_t h = size.first, w = size.second;
+    const auto f = refinement_features(torch::rand({1, 1, h, w}), torch::rand({1, 1, h, w}),
+                                       torch::rand({1, 1, h, w}) * 4, options.max_offset);
+    auto x = F::pad(f, F::PadFuncOptions({0, w % 2, 0, h % 2}).mode(torch::kReplicate));
+    auto hidden = leaky(conv.at("inp")(F::pixel_unshuffle(x, 2)));
+    for (int i = 0; i < 6; ++i) hidden = hidden + leaky(conv.at("blocks." + std::to_string(i))(hidden));
+    const auto expected =
+        options.max_residual * torch::tanh(F::pixel_shuffle(conv.at("out")(hidden), 2).slice(2, 0, h).slice(3, 0, w));
+    const auto r = net->residual(f);
+    EXPECT_LT((r - expected).abs().max().item<double>(), 1e-5) << h << "x" << w;
+    EXPECT_GT(expected.abs().max().item<double>(), 1e-3);
+  }
 }
 
 TEST(FullResolutionRefinement, InPlaceInferenceEqualsTheTrainingPath) {
