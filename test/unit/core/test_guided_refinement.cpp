@@ -187,6 +187,7 @@ TEST(GuidedRefinement, MlgBackendRefinesTheNetworksEstimate) {
   MatchOptions options;
   options.max_disparity = 32;
   options.iterations = 8;
+  options.learned_refinement = false;  // the band refinement's own effect (the learned one: test_aloe_accuracy)
   const auto refined = matcher->match(left, right, options);
   options.refinement_radius = 0;
   const auto network = matcher->match(left, right, options);
