@@ -291,15 +291,22 @@ TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
     EXPECT_EQ(c.at("device").as_string(), "cpu");
     EXPECT_EQ(c.at("precision").as_string(), "auto");
     EXPECT_EQ(c.at("precision_ran").as_string(), mlg_stereo::cpu_runs_bf16() ? "bf16 features" : "fp32");
-    double sum = 0;
     for (const char* stage : {"backbone_windows", "backbone_full_image", "fusion_and_heads", "local_cost_volume",
                               "initial_disparity", "global_cost_volume", "lgru_prepare", "lgru_iterations",
                               "upsampling"}) {
       ASSERT_TRUE(c.at("stages_ms").contains(stage)) << stage;
-      sum += c.at("stages_ms").at(stage).as_number();
+    }
+#ifdef MLG_STEREO_HAVE_OPENCV
+    EXPECT_TRUE(c.at("stages_ms").contains("refinement"));   // the mlg backend's stages after the network
+    EXPECT_TRUE(c.at("stages_ms").contains("sgbm_fusion"));  // (no learned refinement in a random config)
+#endif
+    // The stages partition the pass, the stages after the network included (lgru_per_iteration is a quotient).
+    double sum = 0;
+    for (const auto& [stage, ms] : c.at("stages_ms").as_object()) {
+      if (stage != "lgru_per_iteration") sum += ms.as_number();
     }
     const double total = c.at("total_ms").as_number();
-    EXPECT_NEAR(sum, total, 0.1 * total + 2.0);  // the stages partition the pass
+    EXPECT_NEAR(sum, total, 0.1 * total + 2.0);
 #ifdef MLG_STEREO_HAVE_OPENCV
     EXPECT_NEAR(c.at("ratio_vs_sgbm").as_number(), total / c.at("sgbm_ms").as_number(), 1e-6);
 #else
