@@ -30,35 +30,32 @@ torch::Tensor sample_along_rows(const torch::Tensor& image, const torch::Tensor&
   return image.gather(3, i0) * (1 - a) + image.gather(3, i1) * a;
 }
 
-// The CPU fast path of refinement_features for float tensors without autograd: one pass over the pixels warps
-// the right image at every offset. The offsets are whole pixels, so every offset shares a pixel's interpolation
-// weight and only its two neighbours' indices move; indices are clamped to the row, which is
-// sample_along_rows' border rule. warped0: B x 1 x H x W; differences: B x (2 k + 1) x H x W, |left - warped|.
-void warp_differences_cpu(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& disparity,
+// The CPU fast path of refinement_features (float tensors without autograd), for one image of h x w: one pass
+// over the pixels warps the right image at every offset. The offsets are whole pixels, so every offset shares a
+// pixel's interpolation weight and only its two neighbours' indices move; indices are clamped to the row, which
+// is sample_along_rows' border rule. Writes warped0 (h x w, offset 0) and differences ((2 k + 1) x h x w,
+// |left - warped| per offset).
+void warp_differences_cpu(const float* left, const float* right, const float* disparity, int64_t h, int64_t w,
                           int64_t k, float* warped0, float* differences) {
-  const int64_t h = left.size(2), w = left.size(3), n = 2 * k + 1, plane = h * w;
-  const float* l = left.data_ptr<float>();
-  const float* r = right.data_ptr<float>();
-  const float* d = disparity.data_ptr<float>();
+  const int64_t n = 2 * k + 1, plane = h * w;
   const float lowest = -static_cast<float>(w + k + 2), highest = static_cast<float>(2 * w + k + 2);
-  at::parallel_for(0, left.size(0) * h, 16, [&](int64_t begin, int64_t end) {
-    for (int64_t row = begin; row < end; ++row) {
-      const int64_t offset = row * w;
-      const float* rr = r + offset;
-      float* dr = differences + (row / h) * n * plane + (row % h) * w;
+  at::parallel_for(0, h, 16, [&](int64_t begin, int64_t end) {
+    for (int64_t y = begin; y < end; ++y) {
+      const int64_t offset = y * w;
+      const float* rr = right + offset;
       for (int64_t x = 0; x < w; ++x) {
-        float p = static_cast<float>(x) - d[offset + x];
+        float p = static_cast<float>(x) - disparity[offset + x];
         if (!(p > lowest)) p = lowest;  // also NaN: a far, clamped sample rather than an undefined index
         if (p > highest) p = highest;
         const float base = std::floor(p), a = p - base;
-        const float lx = l[offset + x];
+        const float lx = left[offset + x];
         for (int64_t i = 0; i < n; ++i) {  // offset o = i - k samples at p - o
           const int64_t i0 = static_cast<int64_t>(base) - (i - k);
           const float v0 = rr[std::min(std::max<int64_t>(i0, 0), w - 1)];
           const float v1 = rr[std::min(std::max<int64_t>(i0 + 1, 0), w - 1)];
           const float v = v0 + a * (v1 - v0);
           if (i == k) warped0[offset + x] = v;
-          dr[i * plane + x] = std::abs(lx - v);
+          differences[i * plane + offset + x] = std::abs(lx - v);
         }
       }
     }
@@ -98,10 +95,10 @@ torch::Tensor features_cpu(const torch::Tensor& left, const torch::Tensor& right
   float* o = out.data_ptr<float>();
   float* diff = differences.data_ptr<float>();
   const int64_t plane = h * w;
-  // warped0 goes to channel 1 of the first image; the others' follow their own planes
-  for (int64_t i = 0; i < b; ++i) {
-    warp_differences_cpu(left.slice(0, i, i + 1), right.slice(0, i, i + 1), disparity.slice(0, i, i + 1), k,
-                         o + (i * c + 1) * plane, diff + i * n * plane);
+  for (int64_t i = 0; i < b; ++i) {  // each image's warp at offset 0 is its channel 1
+    warp_differences_cpu(left.data_ptr<float>() + i * plane, right.data_ptr<float>() + i * plane,
+                         disparity.data_ptr<float>() + i * plane, h, w, k, o + (i * c + 1) * plane,
+                         diff + i * n * plane);
   }
   at::parallel_for(0, b * n, 1, [&](int64_t begin, int64_t end) {
     for (int64_t p = begin; p < end; ++p) {
@@ -127,7 +124,7 @@ torch::Tensor unshuffled(const torch::Tensor& x, int64_t u, torch::ScalarType dt
   auto y = x;
   if (u > 1) {
     y = torch::empty({b, c, u, u, h, w}, x.options())
-            .copy_(x.view({b, c, h, u, w, u}).permute({0, 1, 3, 5, 2, 4}))
+            .copy_(x.reshape({b, c, h, u, w, u}).permute({0, 1, 3, 5, 2, 4}))
             .view({b, c * u * u, h, w});
   }
   y = y.to(dtype);
