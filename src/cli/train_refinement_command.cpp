@@ -15,6 +15,7 @@
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/pfm.hpp"
 #include "mlg_stereo/io/stereo_datasets.hpp"
+#include "mlg_stereo/matchers/learned_refinement.hpp"
 #include "mlg_stereo/matchers/scaled_matching.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/model/model_file.hpp"
@@ -76,18 +77,6 @@ RefinementTrainerOptions options_from_args(const cli::ParsedArgs& a) {
   return o;
 }
 
-torch::Tensor unit_tensor(const cv::Mat& grey) {  // CV_8UC1 -> 1 x 1 x H x W in [0, 1]
-  cv::Mat f;
-  grey.convertTo(f, CV_32F, 1.0 / 255.0);
-  return torch::from_blob(f.data, {1, 1, f.rows, f.cols}, torch::kFloat32).clone();
-}
-
-torch::Tensor disparity_tensor(const cv::Mat& d) {  // CV_32FC1, NaN unknown -> 1 x 1 x H x W, 0 unknown
-  const cv::Mat dense = d.isContinuous() ? d : d.clone();
-  const auto t = torch::from_blob(dense.data, {1, 1, dense.rows, dense.cols}, torch::kFloat32).clone();
-  return torch::where(torch::isfinite(t), t, torch::zeros_like(t));
-}
-
 // The model's estimate for one pair (learned refinement off), cached in `cache`; empty when the pair would be
 // matched below full resolution (the refinement runs on the matched images, so it trains on those alone).
 cv::Mat estimate_of(StereoMatcher& matcher, const StereoDatasetEntry& entry, const StereoDatasetSample& pair,
@@ -117,10 +106,10 @@ std::vector<RefinementSample> load_pairs(StereoMatcher& matcher, const std::vect
     if (estimate.empty()) continue;
     RefinementSample s;
     s.name = entry.left;
-    s.left = unit_tensor(to_grey8(pair.left));
-    s.right = unit_tensor(to_grey8(pair.right));
-    s.estimate = disparity_tensor(estimate);
-    if (labelled) s.truth = disparity_tensor(pair.disparity);
+    s.left = unit_grey_tensor(to_grey8(pair.left));
+    s.right = unit_grey_tensor(to_grey8(pair.right));
+    s.estimate = finite_or_zero(disparity_tensor(estimate));
+    if (labelled) s.truth = finite_or_zero(disparity_tensor(pair.disparity));
     out.push_back(std::move(s));
   }
   return out;

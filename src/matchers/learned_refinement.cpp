@@ -7,13 +7,6 @@
 namespace mlg_stereo {
 namespace {
 
-// CV_8UC1 -> 1 x 1 x H x W float in [0, 1] on `device`.
-torch::Tensor unit_image(const cv::Mat& grey, const torch::Device& device) {
-  cv::Mat f;
-  grey.convertTo(f, CV_32F, 1.0 / 255.0);
-  return torch::from_blob(f.data, {1, 1, f.rows, f.cols}, torch::kFloat32).clone().to(device);
-}
-
 void check(const cv::Mat& grey_left, const cv::Mat& grey_right, const cv::Mat& disparity) {
   if (grey_left.type() != CV_8UC1 || grey_right.type() != CV_8UC1 || grey_left.size() != grey_right.size()) {
     throw std::invalid_argument("learned refinement: left and right must be CV_8UC1 of one size");
@@ -26,17 +19,32 @@ void check(const cv::Mat& grey_left, const cv::Mat& grey_right, const cv::Mat& d
 
 }  // namespace
 
+torch::Tensor unit_grey_tensor(const cv::Mat& grey) {
+  cv::Mat f;
+  grey.convertTo(f, CV_32F, 1.0 / 255.0);
+  return torch::from_blob(f.data, {1, 1, f.rows, f.cols}, torch::kFloat32).clone();
+}
+
+torch::Tensor disparity_tensor(const cv::Mat& disparity) {
+  const cv::Mat dense = disparity.isContinuous() ? disparity : disparity.clone();
+  return torch::from_blob(dense.data, {1, 1, dense.rows, dense.cols}, torch::kFloat32).clone();
+}
+
+torch::Tensor finite_or_zero(const torch::Tensor& disparity) {
+  return torch::where(torch::isfinite(disparity), disparity, torch::zeros_like(disparity));
+}
+
 cv::Mat apply_learned_refinement(FullResolutionRefinement& refinement, const cv::Mat& grey_left,
                                  const cv::Mat& grey_right, const cv::Mat& disparity) {
   check(grey_left, grey_right, disparity);
   const auto parameters = refinement->parameters();
   const auto device = parameters.empty() ? torch::Device(torch::kCPU) : parameters.front().device();
   torch::InferenceMode guard;
-  const cv::Mat dense = disparity.isContinuous() ? disparity : disparity.clone();
-  const auto d = torch::from_blob(dense.data, {1, 1, dense.rows, dense.cols}, torch::kFloat32).clone();
+  const auto d = disparity_tensor(disparity);  // 1 x 1 x H x W
   const auto known = torch::isfinite(d);
-  const auto start = torch::where(known, d, torch::zeros_like(d)).to(device);  // 1 x 1 x H x W, finite
-  auto refined = refinement->forward(unit_image(grey_left, device), unit_image(grey_right, device), start);
+  const auto start = finite_or_zero(d).to(device);
+  auto refined = refinement->forward(unit_grey_tensor(grey_left).to(device), unit_grey_tensor(grey_right).to(device),
+                                     start);
   refined = torch::where(known, refined.to(torch::kCPU), d).contiguous();
   cv::Mat out(disparity.rows, disparity.cols, CV_32FC1);
   std::memcpy(out.data, refined.data_ptr<float>(), sizeof(float) * static_cast<size_t>(refined.numel()));

@@ -14,4 +14,12 @@ namespace mlg_stereo {
 cv::Mat apply_learned_refinement(FullResolutionRefinement& refinement, const cv::Mat& grey_left,
                                  const cv::Mat& grey_right, const cv::Mat& disparity);
 
+// The refinement's inputs from OpenCV images, on the CPU; shared by the stage and its trainer so that both see
+// the same values. grey: CV_8UC1 -> 1 x 1 x H x W float in [0, 1].
+torch::Tensor unit_grey_tensor(const cv::Mat& grey);
+// disparity: CV_32FC1 px -> 1 x 1 x H x W float, NaN (no estimate) kept.
+torch::Tensor disparity_tensor(const cv::Mat& disparity);
+// NaN -> 0: the refinement's input must be finite.
+torch::Tensor finite_or_zero(const torch::Tensor& disparity);
+
 }  // namespace mlg_stereo

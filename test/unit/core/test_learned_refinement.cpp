@@ -44,6 +44,27 @@ TEST(LearnedRefinement, AddsTheResidualAndKeepsUnknownPixels) {
   EXPECT_THROW(apply_learned_refinement(net, left, cv::Mat(30, 50, CV_8UC3), disparity), std::invalid_argument);
 }
 
+// The inputs the stage and its trainer share: values by hand, a region of a larger image (not continuous) read
+// row by row, NaN kept by disparity_tensor and zeroed by finite_or_zero.
+TEST(LearnedRefinement, InputTensorsFromOpenCvImages) {
+  cv::Mat grey(4, 6, CV_8UC1);
+  for (size_t i = 0; i < grey.total(); ++i) grey.data[i] = static_cast<uchar>(10 * i);
+  const auto g = unit_grey_tensor(grey(cv::Rect(1, 1, 3, 2)));
+  ASSERT_EQ(g.sizes(), (std::vector<int64_t>{1, 1, 2, 3}));
+  EXPECT_FLOAT_EQ(g[0][0][0][0].item<float>(), 70.0f / 255.0f);
+  EXPECT_FLOAT_EQ(g[0][0][1][2].item<float>(), 150.0f / 255.0f);
+  cv::Mat disparity(3, 5, CV_32FC1, cv::Scalar(2.5f));
+  disparity.at<float>(2, 3) = std::nanf("");
+  const auto d = disparity_tensor(disparity(cv::Rect(2, 1, 3, 2)));
+  ASSERT_EQ(d.sizes(), (std::vector<int64_t>{1, 1, 2, 3}));
+  EXPECT_TRUE(std::isnan(d[0][0][1][1].item<float>()));
+  EXPECT_FLOAT_EQ(d[0][0][0][0].item<float>(), 2.5f);
+  const auto z = finite_or_zero(d);
+  EXPECT_EQ(z[0][0][1][1].item<float>(), 0.0f);
+  EXPECT_EQ(torch::isfinite(z).all().item<bool>(), true);
+  EXPECT_FLOAT_EQ(z.sum().item<float>(), 5 * 2.5f);
+}
+
 TEST(LearnedRefinement, RunsInTheMlgBackendUnlessSwitchedOff) {
   const test::ScratchDir dir;
   auto model = create_model(load_builtin_config("tiny"), 3);
