@@ -14,6 +14,7 @@
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/model_config.hpp"
+#include "mlg_stereo/training/distillation.hpp"
 #include "mlg_stereo/training/trainer.hpp"
 #include "train_data.hpp"
 #include "train_loop.hpp"
@@ -26,6 +27,27 @@ namespace {
 
 namespace fs = std::filesystem;
 using cli::UsageError;
+
+// The teacher the options name (loaded from the path they record), or none.
+MlgStereo teacher_of(const TrainerOptions& o) {
+  if (o.teacher.empty()) return MlgStereo{nullptr};
+  auto teacher = load_model(o.teacher).model;
+  std::cout << "teacher " << o.teacher << " (" << teacher->config().name << "), " << o.teacher_iterations
+            << " iterations, weight " << o.teacher_weight << "\n";
+  return teacher;
+}
+
+// --config C --init-model M: configuration C from random weights, then every tensor of M that fits.
+MlgStereo initial_model(const cli::ParsedArgs& a, const TrainerOptions& options) {
+  if (!a.has("init-model")) return create_model(load_builtin_config(a.value("config", "tiny")), options.seed);
+  auto source = load_model(a.value("init-model")).model;
+  if (!a.has("config")) return source;
+  auto model = create_model(load_builtin_config(a.value("config")), options.seed);
+  const auto t = copy_overlapping_weights(model, source);
+  std::cout << "initialised " << model->config().name << " from " << a.value("init-model") << ": " << t.copied
+            << " tensors copied, " << t.sliced << " sliced to fit, " << t.kept << " without a fitting source\n";
+  return model;
+}
 
 std::unique_ptr<Trainer> make_trainer(const cli::ParsedArgs& a, const RunControl& c, std::string& data) {
   if (a.flag("resume")) {
@@ -43,20 +65,18 @@ std::unique_ptr<Trainer> make_trainer(const cli::ParsedArgs& a, const RunControl
     auto model = MlgStereo(model_config_from_json(info.config_json, path));
     auto source = make_data(options);
     data = source->describe();
-    auto trainer = std::make_unique<Trainer>(model, options, source);
+    auto trainer = std::make_unique<Trainer>(model, options, source, teacher_of(options));
     trainer->load_checkpoint(path);
     std::cout << "resuming " << path << " at step " << trainer->next_step() << "\n";
     return trainer;
   }
-  if (a.has("config") && a.has("init-model")) throw UsageError("give --config or --init-model, not both");
   auto options = options_from_args(a);
   make_paths_portable(options);  // what the checkpoint, model file and summary record
-  MlgStereo model = a.has("init-model") ? load_model(a.value("init-model")).model
-                                        : create_model(load_builtin_config(a.value("config", "tiny")), options.seed);
+  MlgStereo model = initial_model(a, options);
   if (a.has("dinov2")) import_dinov2_backbone(model, a.value("dinov2"));
   auto source = make_data(options);
   data = source->describe();
-  return std::make_unique<Trainer>(model, options, source);
+  return std::make_unique<Trainer>(model, options, source, teacher_of(options));
 }
 
 int run(const cli::ParsedArgs& a) {

@@ -46,6 +46,7 @@ void make_paths_portable(TrainerOptions& o) {
   for (auto& folder : o.scene_textures) folder = portable_path(folder);
   for (auto& spec : o.datasets) spec = portable_spec(spec, false);
   for (auto& spec : o.unlabelled) spec = portable_spec(spec, true);
+  if (!o.teacher.empty()) o.teacher = portable_path(o.teacher);
 }
 
 std::shared_ptr<const SampleSource> make_data(const TrainerOptions& o) {

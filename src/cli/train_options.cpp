@@ -17,7 +17,7 @@ std::pair<int64_t, int64_t> size_value(const cli::ParsedArgs& a, const std::stri
 
 // Options a resumed run takes from its checkpoint; giving them again would train something else.
 const char* const kFixedOnResume[] = {"config", "init-model", "dinov2", "batch", "crop", "scene", "scene-max-disp",
-                                      "dataset", "realistic-scenes", "textures", "unlabelled", "self-weight", "jpeg", "warm-start", "iters", "max-disp", "lr", "weight-decay", "clip", "gamma",
+                                      "dataset", "realistic-scenes", "textures", "unlabelled", "self-weight", "jpeg", "warm-start", "teacher", "teacher-iters", "teacher-weight", "iters", "max-disp", "lr", "weight-decay", "clip", "gamma",
                                       "literal-gamma", "no-freeze-bn", "backbone-blocks", "no-augment", "device",
                                       "precision", "seed"};
 
@@ -27,7 +27,9 @@ const cli::ArgParser& parser() {
   static const cli::ArgParser p({
       {"output", "DIR", "run folder: checkpoint.safetensors, model.safetensors, train_log.csv (required)"},
       {"config", "NAME", "configuration to train from random weights (default tiny)"},
-      {"init-model", "FILE", "start from the weights of a model file instead (fine-tuning)"},
+      {"init-model", "FILE", "start from the weights of a model file instead (fine-tuning); with --config, a "
+                             "configuration of the same architecture takes each tensor of the file that fits "
+                             "(whole, or its leading block where the configuration is narrower)"},
       {"dinov2", "FILE", "DINOv2 checkpoint (official .pth or Hugging Face .safetensors) for the backbone"},
       {"resume", "", "continue the run in --output from its checkpoint (its options apply; --steps may extend it)"},
       {"steps", "N", "schedule length in steps (default 1000)"},
@@ -49,6 +51,11 @@ const cli::ArgParser& parser() {
       {"jpeg", "P", "share of pairs given JPEG artefacts, quality 30-95 (default 0)"},
       {"warm-start", "P", "share of steps that start the iterations from a previous frame's result made from the "
                           "ground truth (shifted, blurred, noisy, with holes): training for streams (default 0)"},
+      {"teacher", "FILE", "distillation: this model file's disparity supervises every pair (generated and "
+                          "--unlabelled alike) beside the ground truth"},
+      {"teacher-iters", "N", "the teacher's iterations, " +
+                                 cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) + " (default 16)"},
+      {"teacher-weight", "X", "weight of the teacher's loss against the ground truth's (default 1)"},
       {"iters", "N", "refinement iterations while training, " +
                          cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) + " (default 22)"},
       {"max-disp", "D", "network disparity range while training, " + cli::network_disparity_help() +
@@ -119,6 +126,13 @@ TrainerOptions options_from_args(const cli::ParsedArgs& a) {
   o.warm_start.probability = a.double_value("warm-start", 0.0);
   if (!(o.warm_start.probability >= 0 && o.warm_start.probability <= 1)) {
     throw ValueError("--warm-start must be in 0..1, got " + a.value("warm-start"));
+  }
+  o.teacher = a.value("teacher");
+  o.teacher_iterations = a.int_value("teacher-iters", 16, ranges::kMinIterations, ranges::kMaxIterations);
+  o.teacher_weight = a.double_value("teacher-weight", 1.0);
+  if (!(o.teacher_weight >= 0)) throw ValueError("--teacher-weight must be >= 0, got " + a.value("teacher-weight"));
+  if ((a.has("teacher-iters") || a.has("teacher-weight")) && o.teacher.empty()) {
+    throw UsageError("--teacher-iters and --teacher-weight need --teacher");
   }
   return o;
 }

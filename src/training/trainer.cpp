@@ -15,6 +15,7 @@
 #include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/network/model_config.hpp"
 #include "mlg_stereo/network/ops/operator_check.hpp"
+#include "mlg_stereo/training/distillation.hpp"
 #include "mlg_stereo/training/trainable_parameters.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
 #include "mlg_stereo/common/cpu_autocast.hpp"
@@ -64,14 +65,28 @@ void validate(const TrainerOptions& o) {
   require(o.self_supervised.weight >= 0 && o.self_supervised.smoothness >= 0 && o.self_supervised.left_right >= 0,
           "self-supervised weights must be >= 0");
   validate_run_settings(RunSettings{o.train_iterations, o.max_disparity, true});
+  require(o.teacher_iterations >= ranges::kMinIterations && o.teacher_iterations <= ranges::kMaxIterations,
+          "teacher_iterations must be in " + std::to_string(ranges::kMinIterations) + ".." +
+              std::to_string(ranges::kMaxIterations));
+  require(o.teacher_weight >= 0, "teacher_weight must be >= 0");
 }
 
 }  // namespace
 
-Trainer::Trainer(MlgStereo model, TrainerOptions options, std::shared_ptr<const SampleSource> data)
-    : model_(std::move(model)), options_(std::move(options)), data_(std::move(data)),
+Trainer::Trainer(MlgStereo model, TrainerOptions options, std::shared_ptr<const SampleSource> data,
+                 MlgStereo teacher)
+    : model_(std::move(model)), teacher_(std::move(teacher)), options_(std::move(options)), data_(std::move(data)),
       device_(parse_device(options_.device)) {
   validate(options_);
+  if (options_.teacher.empty() != teacher_.is_empty()) {
+    throw std::invalid_argument(options_.teacher.empty() ? "Trainer: a teacher model without options.teacher"
+                                                         : "Trainer: options.teacher '" + options_.teacher +
+                                                               "' names a teacher, but none was given");
+  }
+  if (!teacher_.is_empty()) {
+    teacher_->to(device_);
+    for (auto& p : teacher_->parameters()) p.set_requires_grad(false);
+  }
   // As IGEV (max_disp 192 for both): ground truth beyond the network's range is left out of the loss, so a
   // wider network range also supervises the wider disparities it is meant for. Derived here, not set by callers.
   options_.loss.max_disparity = static_cast<double>(options_.max_disparity);
@@ -153,7 +168,9 @@ void Trainer::update(const TrainingBatch& b, StepStats& stats) {
   if (detect_anomaly()) anomaly.emplace();
   optimizer_->zero_grad();
   auto loss = batch_loss(b, stats);
-  if (stats.valid_pixels == 0 && b.unlabelled.empty()) stats.skip_reason = "no valid pixel";
+  if (stats.valid_pixels == 0 && b.unlabelled.empty() && stats.loss_teacher == 0) {
+    stats.skip_reason = "no valid pixel";
+  }
   else if (!std::isfinite(stats.loss)) stats.skip_reason = "non-finite loss";
   if (stats.skip_reason.empty()) {
     loss.backward();
@@ -208,6 +225,7 @@ torch::Tensor Trainer::batch_loss(const TrainingBatch& b, StepStats& stats) {
   stats.loss_iterative = supervised.iterative.item<double>();
   stats.epe = supervised.epe.item<double>();
   auto total = supervised.total;
+  if (!teacher_.is_empty()) total = total + teacher_loss(b, first(out.initial), iterations, stats);
   if (!b.unlabelled.empty()) {
     std::vector<torch::Tensor> left_d, right_d;  // initial, then each iteration: [U, 1, H, W]
     const auto unlabelled = static_cast<int64_t>(b.unlabelled.size());
@@ -225,6 +243,17 @@ torch::Tensor Trainer::batch_loss(const TrainingBatch& b, StepStats& stats) {
   }
   stats.loss = total.item<double>();
   return total;
+}
+
+torch::Tensor Trainer::teacher_loss(const TrainingBatch& b, const torch::Tensor& initial,
+                                    const std::vector<torch::Tensor>& iterations, StepStats& stats) {
+  const auto target = teacher_target(teacher_, b.left.to(device_), b.right.to(device_), options_.teacher_iterations,
+                                     options_.max_disparity);
+  const auto loss = sequence_loss(initial, iterations, target.disparity, target.valid, options_.loss);
+  stats.teacher_epe = loss.epe.item<double>();
+  const auto weighted = options_.teacher_weight * loss.total;
+  stats.loss_teacher = weighted.item<double>();
+  return weighted;
 }
 
 void Trainer::save_checkpoint(const std::string& path) const {

@@ -69,6 +69,9 @@ void for_each_field(TrainerOptions& o, Visitor&& v) {
   v("self_smoothness", u.smoothness);
   v("self_left_right", u.left_right);
   v("self_occlusion_tolerance", u.occlusion_tolerance);
+  v("teacher", o.teacher);
+  v("teacher_iterations", o.teacher_iterations);
+  v("teacher_weight", o.teacher_weight);
 }
 
 struct Writer {

@@ -48,6 +48,12 @@ struct TrainerOptions {
   std::vector<std::string> unlabelled;
   SelfSupervisedLossOptions self_supervised;
   WarmStartAugmentation warm_start;  // streams: starts like a previous frame's result (probability 0 = off)
+  // Distillation (training/distillation.hpp): the model file whose disparity, teacher_iterations iterations at
+  // max_disparity, supervises every pair by the sequence loss, weighted teacher_weight, beside the ground
+  // truth. Empty: none. Recorded so that a checkpoint says which teacher to load; the Trainer is given it.
+  std::string teacher;
+  int64_t teacher_iterations = 16;
+  double teacher_weight = 1.0;
 };
 
 std::string trainer_options_to_json(const TrainerOptions& options);
@@ -59,6 +65,8 @@ struct StepStats {
   double loss = 0, loss_initial = 0, loss_iterative = 0, epe = 0;
   double loss_self_supervised = 0;  // weighted; 0 when the batch has no unlabelled pair
   double photometric = 0;           // of the unlabelled pairs' last prediction (0..1 image units)
+  double loss_teacher = 0;          // weighted; 0 without a teacher
+  double teacher_epe = 0;           // mean |last prediction - teacher| over the teacher's valid pixels
   double learning_rate = 0, grad_norm = 0;
   int64_t valid_pixels = 0;
   bool skipped = false;     // no update: see skip_reason
@@ -73,8 +81,10 @@ struct TrainingBatch {
 
 class Trainer {
  public:
-  // model: moved to options.device. Throws std::invalid_argument on bad options.
-  Trainer(MlgStereo model, TrainerOptions options, std::shared_ptr<const SampleSource> data);
+  // model (and teacher): moved to options.device. A teacher is required exactly when options.teacher names one.
+  // Throws std::invalid_argument on bad options.
+  Trainer(MlgStereo model, TrainerOptions options, std::shared_ptr<const SampleSource> data,
+          MlgStereo teacher = MlgStereo{nullptr});
   ~Trainer();
 
   StepStats step();
@@ -100,8 +110,12 @@ class Trainer {
   torch::Tensor batch_loss(const TrainingBatch& b, StepStats& stats);
   // RunSettings::initial_disparity for this step (TrainerOptions::warm_start), `rows` rows; undefined: d0.
   torch::Tensor warm_start_for(const TrainingBatch& b, int64_t rows) const;
+  // The teacher's sequence loss on the first batch rows (the pairs as given, not their mirrors); fills stats.
+  torch::Tensor teacher_loss(const TrainingBatch& b, const torch::Tensor& initial,
+                             const std::vector<torch::Tensor>& iterations, StepStats& stats);
 
   MlgStereo model_;
+  MlgStereo teacher_{nullptr};
   TrainerOptions options_;
   std::shared_ptr<const SampleSource> data_;
   std::unique_ptr<AdamW> optimizer_;

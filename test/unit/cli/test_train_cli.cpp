@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -48,6 +49,53 @@ TEST(TrainCli, HelpAndMessagesStateTheSettingRanges) {
                           std::to_string(ranges::kMaxNetworkDisparity)),
             std::string::npos)
       << r.output;
+}
+
+// Distillation through the command line: a configuration of its own started from a model file's tensors, the
+// file's disparity as teacher (its loss in the log), the teacher recorded and loaded again on --resume, and the
+// refusals that name what is wrong.
+TEST(TrainCli, DistilsAModelFileIntoAnotherConfiguration) {
+  const auto dir = fs::temp_directory_path() / ("mlg_stereo_train_distil_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string common = " --batch 1 --crop 128x64 --scene 160x80 --scene-max-disp 16 --iters 2 --max-disp 64"
+                             " --threads 1";
+  const auto teacher = (dir / "teacher").string(), student = (dir / "student").string();
+  auto r = run_cli("train --output " + teacher + " --config tiny --steps 1" + common);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto model = teacher + "/model.safetensors";
+  r = run_cli("train --output " + student + " --config tiny_fast --init-model " + model + " --teacher " + model +
+              " --teacher-iters 2 --steps 2 --stop-after 1" + common);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("initialised tiny_fast from " + model + ": "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(" sliced to fit, "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("teacher/model.safetensors (tiny), 2 iterations, weight 1"), std::string::npos) << r.output;
+  const auto options = mlg_stereo::parse_json(
+      mlg_stereo::load_safetensors(student + "/checkpoint.safetensors").metadata.at("trainer_options"));
+  EXPECT_EQ(options.at("teacher_iterations").as_int(), 2);
+  EXPECT_NE(options.at("teacher").as_string().find("teacher/model.safetensors"), std::string::npos);
+  r = run_cli("train --output " + student + " --resume --threads 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("teacher/model.safetensors (tiny), 2 iterations"), std::string::npos) << r.output;
+  std::ifstream log(student + "/train_log.csv");
+  std::string header, row;
+  std::getline(log, header);
+  EXPECT_NE(header.find(",loss_teacher,teacher_epe"), std::string::npos) << header;
+  int rows = 0;
+  while (std::getline(log, row)) {
+    ++rows;
+    const auto teacher_epe = std::stod(row.substr(row.rfind(',') + 1));
+    EXPECT_GT(teacher_epe, 0.0) << row;
+  }
+  EXPECT_EQ(rows, 2);
+  r = run_cli("train --output " + (dir / "bad").string() + " --teacher " + (dir / "missing.safetensors").string() +
+              " --steps 1" + common);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("missing.safetensors"), std::string::npos) << r.output;
+  r = run_cli("train --output " + (dir / "bad2").string() + " --teacher-iters 3 --steps 1" + common);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("--teacher-iters and --teacher-weight need --teacher"), std::string::npos) << r.output;
+  std::error_code ec;
+  fs::remove_all(dir, ec);
 }
 
 // Photo textures need OpenCV to be read (a libtorch-only build refuses --textures).
