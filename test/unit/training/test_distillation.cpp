@@ -10,6 +10,7 @@
 #include "mlg_stereo/training/scene_generator.hpp"
 #include "mlg_stereo/training/trainer.hpp"
 #include "mlg_stereo/weights/state_dict.hpp"
+#include "training_test_support.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -54,16 +55,6 @@ TEST(Distillation, CopiesWholeTensorsAndLeadingBlocksAndKeepsTheRest) {
   EXPECT_GE(kept, 1);
 }
 
-// One fixed pair for every index.
-class OnePair : public SampleSource {
- public:
-  explicit OnePair(StereoSample s) : s_(std::move(s)) {}
-  StereoSample sample(uint64_t) const override { return s_; }
-  std::string describe() const override { return "one pair"; }
-
- private:
-  StereoSample s_;
-};
 
 TrainerOptions distillation_options(double teacher_weight) {
   TrainerOptions o;
@@ -97,7 +88,7 @@ TEST(Distillation, TheTeachersLossPullsTheStudentTowardsIt) {
   scene.width = 128;
   scene.max_disparity = 16;
   scene.max_layers = 4;
-  auto source = std::make_shared<OnePair>(SceneGenerator(scene, 21).sample(0));
+  auto source = std::make_shared<test::OnePair>(SceneGenerator(scene, 21).sample(0));
   // A teacher far from the ground truth: its own random weights, and 3 of their iterations.
   auto teacher = create_model(load_builtin_config("tiny"), 7);
   std::map<double, double> distance;

@@ -15,6 +15,7 @@
 #include "mlg_stereo/training/trainer.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
 #include "../test_support.hpp"
+#include "training_test_support.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -30,16 +31,6 @@ SceneGeneratorOptions small_scene() {
   return o;
 }
 
-// One fixed pair, returned for every index: what overfitting needs.
-class OnePair : public SampleSource {
- public:
-  explicit OnePair(StereoSample s) : s_(std::move(s)) {}
-  StereoSample sample(uint64_t) const override { return s_; }
-  std::string describe() const override { return "one pair"; }
-
- private:
-  StereoSample s_;
-};
 
 TrainerOptions plain_options(int64_t steps) {
   TrainerOptions o;
@@ -74,7 +65,7 @@ double loss_on(MlgStereo& model, const TrainingBatch& b, const TrainerOptions& o
 }
 
 TEST(Trainer, OneStepChangesTheWeightsAndLowersTheLoss) {
-  auto source = std::make_shared<OnePair>(SceneGenerator(small_scene(), 5).sample(0));
+  auto source = std::make_shared<test::OnePair>(SceneGenerator(small_scene(), 5).sample(0));
   auto o = plain_options(1);
   o.learning_rate = 2.5e-2;  // step 0 of the one-cycle schedule runs at lr / 25 = 1e-3
   auto model = tiny(1);
@@ -90,7 +81,7 @@ TEST(Trainer, OneStepChangesTheWeightsAndLowersTheLoss) {
 }
 
 TEST(Trainer, OverfitsOneGeneratedPair) {
-  auto source = std::make_shared<OnePair>(SceneGenerator(small_scene(), 11).sample(0));
+  auto source = std::make_shared<test::OnePair>(SceneGenerator(small_scene(), 11).sample(0));
   auto o = plain_options(40);
   o.learning_rate = 2e-3;
   auto model = tiny(2);
@@ -144,7 +135,7 @@ TEST(Trainer, CheckpointResumeEqualsAnUninterruptedRun) {
 TEST(Trainer, CheckpointOfAnotherConfigurationIsRejected) {
   const test::ScratchDir scratch;
   const auto& dir = scratch.path();
-  auto source = std::make_shared<OnePair>(SceneGenerator(small_scene(), 5).sample(0));
+  auto source = std::make_shared<test::OnePair>(SceneGenerator(small_scene(), 5).sample(0));
   auto model = tiny(1);
   Trainer t(model, plain_options(2), source);
   const auto path = (dir / "ck.safetensors").string();
@@ -160,7 +151,7 @@ TEST(Trainer, CheckpointOfAnotherConfigurationIsRejected) {
 TEST(Trainer, CheckpointWrittenBeforeAConfigFieldExistedResumes) {
   const test::ScratchDir scratch;
   const auto& dir = scratch.path();
-  auto source = std::make_shared<OnePair>(SceneGenerator(small_scene(), 5).sample(0));
+  auto source = std::make_shared<test::OnePair>(SceneGenerator(small_scene(), 5).sample(0));
   Trainer t(tiny(1), plain_options(2), source);
   const auto path = (dir / "ck.safetensors").string();
   t.save_checkpoint(path);
