@@ -8,7 +8,10 @@
   <arg name="camera" default="stereo"/>                <!-- namespace of the pair -->
   <arg name="left" default="left"/>                    <!-- sub-namespace of the left camera -->
   <arg name="right" default="right"/>
-  <arg name="model" default=""/>                       <!-- weights file; empty = the shipped model -->
+  <!-- weights file: the model distilled for these live settings (about 7-10 % less time a frame, as precise
+       there). With input_scale:=0 and more iterations (mlg_stereo infer's quality) give the default model:
+       model:=$(rospack find mlg_stereo)/models/mlg_stereo_default.safetensors (an empty value in XML means it too) -->
+  <arg name="model" default="$(find mlg_stereo)/models/mlg_stereo_live.safetensors"/>
   <arg name="backend" default="mlg"/>                  <!-- mlg | sgbm | torchscript -->
   <arg name="config" default=""/>                      <!-- mlg random-weights configuration (tests) -->
   <arg name="device" default="cpu"/>                   <!-- cpu | cuda | cuda:N -->

@@ -39,7 +39,7 @@ const cli::ArgParser& parser() {
       {"pairs", "LIST", "comma-separated frame names (default: all, in name order)"},
       {"limit", "N", "the first N frames only"},
       {"backend", "LIST", "backends played one after the other (default mlg,sgbm)"},
-      {"model", "FILE", "mlg weights (default: the shipped model)"},
+      {"model", "FILE", "mlg weights (default: as stereo_depth.launch, models/mlg_stereo_live.safetensors)"},
       {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
       {"rate", "HZ", "frame rate of the stream (default 10)"},
       {"iters", "N", "mlg iterations, 1..64 (default: the node's launch default, " +
@@ -108,6 +108,8 @@ StreamSettings read_settings(const cli::ParsedArgs& a) {
   if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
   s.spec.model = a.value("model");
   s.spec.config = a.value("config");
+  // As stereo_depth.launch: the model distilled for the live settings, the default one where it is absent.
+  if (s.spec.model.empty() && s.spec.config.empty()) s.spec.model = find_shipped_model(kLiveModelFile);
   s.spec.device = cli::device_value(a);
   s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);

@@ -28,9 +28,11 @@ std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec) {
   throw std::runtime_error("unknown matcher backend '" + spec.backend + "' (allowed: " + matcher_backends_text() + ")");
 }
 
-std::string find_default_model(std::string* searched) {
+std::string find_default_model(std::string* searched) { return find_shipped_model(kDefaultModelFile, searched); }
+
+std::string find_shipped_model(const std::string& file, std::string* searched) {
   for (const std::string& dir : share_directories()) {
-    const auto candidate = std::filesystem::path(dir) / "models" / "mlg_stereo_default.safetensors";
+    const auto candidate = std::filesystem::path(dir) / "models" / file;
     if (searched) *searched += (searched->empty() ? "" : ", ") + candidate.string();
     std::error_code ec;
     if (std::filesystem::is_regular_file(candidate, ec)) return candidate.string();

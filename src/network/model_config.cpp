@@ -148,7 +148,9 @@ std::string model_config_to_json(const ModelConfig& config) {
   return dump_json(j, 2);
 }
 
-std::vector<std::string> builtin_config_names() { return {"tiny", "tiny_fast", "vits", "vitb", "vitl", "vitg"}; }
+std::vector<std::string> builtin_config_names() {
+  return {"tiny", "tiny_fast", "tiny_live", "vits", "vitb", "vitl", "vitg"};
+}
 
 ModelConfig load_builtin_config(const std::string& name) {
   std::string tried;

@@ -26,6 +26,8 @@ cli=$(find "$root" -type f -name mlg_stereo -perm -u+x | head -1)
 [ -n "$cli" ] || fail "no installed mlg_stereo command line"
 model=$(find "$root" -name mlg_stereo_default.safetensors | head -1)
 [ -n "$model" ] || fail "the shipped default model is not installed"
+[ -n "$(find "$root" -name mlg_stereo_live.safetensors | head -1)" ] || fail "the live model (stereo_depth.launch's) is not installed"
+[ -n "$(find "$root" -name tiny_live.json | head -1)" ] || fail "the live model's configuration is not installed"
 [ -z "$(find "$root" -path '*checkpoint*' | head -1)" ] || fail "training checkpoints are installed"
 [ -n "$(find "$root" -name stereo_depth.rviz | head -1)" ] || fail "the rviz configuration is not installed"
 [ -n "$(find "$root" -name demo.launch | head -1)" ] || fail "the launch files are not installed"

@@ -17,6 +17,7 @@
 
 #include "mlg_stereo/StereoDepthConfig.h"
 #include "mlg_stereo/common/setting_ranges.hpp"
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/ros/camera_validation.hpp"
 #include "mlg_stereo/ros/depth_pipeline.hpp"
 #include "mlg_stereo/ros/frame_settings.hpp"
@@ -304,6 +305,7 @@ TEST(FrameSettings, LiveCameraDefaultsAgreeInCfgSettingsAndLaunchFile) {
   EXPECT_EQ(arg_default("input_scale"), expected);
   EXPECT_DOUBLE_EQ(std::stod(arg_default("convergence_px")), live::kConvergencePx);
   EXPECT_EQ(arg_default("warm_start"), d.warm_start ? "true" : "false");
+  EXPECT_EQ(arg_default("model"), std::string("$(find mlg_stereo)/models/") + mlg_stereo::kLiveModelFile);
 }
 
 TEST(FrameSettings, ImpossibleDepthWindowIsRefusedAndThePreviousOneKept) {

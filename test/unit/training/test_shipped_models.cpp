@@ -7,6 +7,7 @@
 
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/evaluation/metrics.hpp"
+#include "mlg_stereo/network/model_config.hpp"
 #include "mlg_stereo/training/scene_generator.hpp"
 
 namespace mlg_stereo {
@@ -64,6 +65,22 @@ TEST(ShippedModels, DefaultModelCarriesItsLearnedRefinement) {
   ASSERT_TRUE(loaded.refinement) << "models/mlg_stereo_default.safetensors has no learned refinement";
   EXPECT_EQ(loaded.refinement->options().channels, 48);
   EXPECT_EQ(loaded.refinement->options().fold, 2);
+}
+
+TEST(ShippedModels, LiveModelMatchesHeldOutScenes) {
+  expect_matches_held_out_scenes("live", "mlg_stereo_live.safetensors");
+}
+
+// The live model is the lighter configuration (2 latent tokens) that stereo_depth.launch runs, with the default
+// model's learned refinement; a copy of the default under its name would not be faster.
+TEST(ShippedModels, LiveModelIsTheLighterConfigurationWithItsRefinement) {
+  const auto loaded = load_model(shipped("mlg_stereo_live.safetensors"));
+  EXPECT_EQ(loaded.model->config().name, "tiny_live");
+  EXPECT_EQ(model_config_to_json(loaded.model->config()), model_config_to_json(load_builtin_config("tiny_live")));
+  EXPECT_EQ(loaded.model->config().latent_tokens, 2);
+  EXPECT_LT(loaded.model->config().latent_tokens, load_builtin_config("tiny_fast").latent_tokens);
+  ASSERT_TRUE(loaded.refinement) << "models/mlg_stereo_live.safetensors has no learned refinement";
+  EXPECT_EQ(loaded.refinement->options().channels, 48);
 }
 
 TEST(ShippedModels, AnUntrainedModelFailsTheSameCheck) {
