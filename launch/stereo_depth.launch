@@ -8,7 +8,7 @@
   <arg name="camera" default="stereo"/>                <!-- namespace of the pair -->
   <arg name="left" default="left"/>                    <!-- sub-namespace of the left camera -->
   <arg name="right" default="right"/>
-  <!-- weights file: the model distilled for these live settings (about 7-10 % less time a frame, as precise
+  <!-- weights file: the model distilled for these live settings (about 7 % less time a frame, as precise
        there). With input_scale:=0 and more iterations (mlg_stereo infer's quality) give the default model:
        model:=$(rospack find mlg_stereo)/models/mlg_stereo_default.safetensors (an empty value in XML means it too) -->
   <arg name="model" default="$(find mlg_stereo)/models/mlg_stereo_live.safetensors"/>
