@@ -18,7 +18,7 @@ namespace fs = std::filesystem;
 
 constexpr const char* kCsvHeader =
     "step,loss,loss_initial,loss_iterative,epe,learning_rate,grad_norm,valid_pixels,skipped,step_seconds,"
-    "loss_self_supervised,photometric,skip_reason,loss_teacher,teacher_epe";
+    "loss_self_supervised,photometric,loss_teacher,teacher_epe,skip_reason";
 
 // Keeps the log's rows for steps before `next_step` (a resumed run rewrites the steps after its checkpoint).
 void prepare_log(const std::string& path, int64_t next_step) {
@@ -57,8 +57,8 @@ TrainLog::TrainLog(const std::string& output, int64_t next_step) {
 void TrainLog::append(const StepStats& s) {
   out_ << s.step << ',' << s.loss << ',' << s.loss_initial << ',' << s.loss_iterative << ',' << s.epe << ','
        << s.learning_rate << ',' << s.grad_norm << ',' << s.valid_pixels << ',' << int(s.skipped) << ','
-       << s.seconds << ',' << s.loss_self_supervised << ',' << s.photometric << ',' << s.skip_reason << ','
-       << s.loss_teacher << ',' << s.teacher_epe << '\n'
+       << s.seconds << ',' << s.loss_self_supervised << ',' << s.photometric << ','
+       << s.loss_teacher << ',' << s.teacher_epe << ',' << s.skip_reason << '\n'
        << std::flush;
 }
 

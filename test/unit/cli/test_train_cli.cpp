@@ -79,12 +79,13 @@ TEST(TrainCli, DistilsAModelFileIntoAnotherConfiguration) {
   std::ifstream log(student + "/train_log.csv");
   std::string header, row;
   std::getline(log, header);
-  EXPECT_NE(header.find(",loss_teacher,teacher_epe"), std::string::npos) << header;
+  EXPECT_NE(header.find(",loss_teacher,teacher_epe,skip_reason"), std::string::npos) << header;
   int rows = 0;
   while (std::getline(log, row)) {
     ++rows;
-    const auto teacher_epe = std::stod(row.substr(row.rfind(',') + 1));
-    EXPECT_GT(teacher_epe, 0.0) << row;
+    // teacher_epe: the second column from the end (skip_reason, empty here, is the last).
+    const auto last = row.rfind(','), before = row.rfind(',', last - 1);
+    EXPECT_GT(std::stod(row.substr(before + 1, last - before - 1)), 0.0) << row;
   }
   EXPECT_EQ(rows, 2);
   r = run_cli("train --output " + (dir / "bad").string() + " --teacher " + (dir / "missing.safetensors").string() +
