@@ -225,7 +225,9 @@ torch::Tensor Trainer::batch_loss(const TrainingBatch& b, StepStats& stats) {
   stats.loss_iterative = supervised.iterative.item<double>();
   stats.epe = supervised.epe.item<double>();
   auto total = supervised.total;
-  if (!teacher_.is_empty()) total = total + teacher_loss(b, first(out.initial), iterations, stats);
+  if (!teacher_.is_empty()) {
+    total = total + teacher_loss(first(left), first(right), first(out.initial), iterations, stats);
+  }
   if (!b.unlabelled.empty()) {
     std::vector<torch::Tensor> left_d, right_d;  // initial, then each iteration: [U, 1, H, W]
     const auto unlabelled = static_cast<int64_t>(b.unlabelled.size());
@@ -245,10 +247,9 @@ torch::Tensor Trainer::batch_loss(const TrainingBatch& b, StepStats& stats) {
   return total;
 }
 
-torch::Tensor Trainer::teacher_loss(const TrainingBatch& b, const torch::Tensor& initial,
+torch::Tensor Trainer::teacher_loss(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& initial,
                                     const std::vector<torch::Tensor>& iterations, StepStats& stats) {
-  const auto target = teacher_target(teacher_, b.left.to(device_), b.right.to(device_), options_.teacher_iterations,
-                                     options_.max_disparity);
+  const auto target = teacher_target(teacher_, left, right, options_.teacher_iterations, options_.max_disparity);
   const auto loss = sequence_loss(initial, iterations, target.disparity, target.valid, options_.loss);
   stats.teacher_epe = loss.epe.item<double>();
   const auto weighted = options_.teacher_weight * loss.total;

@@ -110,8 +110,9 @@ class Trainer {
   torch::Tensor batch_loss(const TrainingBatch& b, StepStats& stats);
   // RunSettings::initial_disparity for this step (TrainerOptions::warm_start), `rows` rows; undefined: d0.
   torch::Tensor warm_start_for(const TrainingBatch& b, int64_t rows) const;
-  // The teacher's sequence loss on the first batch rows (the pairs as given, not their mirrors); fills stats.
-  torch::Tensor teacher_loss(const TrainingBatch& b, const torch::Tensor& initial,
+  // The teacher's sequence loss on the batch's pairs as given (left, right: B x 3 x H x W on the device, the
+  // rows the forward pass already has there; not the mirrored ones); fills stats.
+  torch::Tensor teacher_loss(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& initial,
                              const std::vector<torch::Tensor>& iterations, StepStats& stats);
 
   MlgStereo model_;
