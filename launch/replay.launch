@@ -1,15 +1,22 @@
 <!-- Stereo depth on a recorded bag: rosbag play publishes /clock and every node runs on the bag's time.
-     Example: roslaunch mlg_stereo replay.launch bag:=/path/pair.bag backend:=sgbm rviz:=true -->
+     By default the node runs stereo_depth.launch's live settings, as on a robot: the live model, the network at
+     input_scale 0.5 and at most 5 iterations (SGBM at the input's scale). For the offline quality of
+     `mlg_stereo infer` (seconds a frame on a CPU; play the bag slowly, e.g. rate:=0.1) give the default model
+     at full scale with more iterations:
+       roslaunch mlg_stereo replay.launch bag:=/path/pair.bag input_scale:=0 iterations:=32 \
+         model:=$(rospack find mlg_stereo)/models/mlg_stereo_default.safetensors
+     Example: roslaunch mlg_stereo replay.launch bag:=/path/pair.bag camera:=/my_stereo approximate_sync:=true rviz:=true -->
 <launch>
   <arg name="bag"/>
   <arg name="rate" default="1.0"/>
   <arg name="loop" default="false"/>
   <arg name="camera" default="stereo"/>
-  <arg name="model" default=""/>
+  <arg name="model" default="$(find mlg_stereo)/models/mlg_stereo_live.safetensors"/>  <!-- stereo_depth.launch's -->
   <arg name="backend" default="mlg"/>
   <arg name="device" default="cpu"/>
   <arg name="approximate_sync" default="false"/>
-  <arg name="input_scale" default="0.0"/>             <!-- 0 = auto -->
+  <arg name="input_scale" default="$(eval 0.5 if backend == 'mlg' else 0.0)"/>  <!-- stereo_depth.launch's; 0 = auto -->
+  <arg name="iterations" default=""/>                 <!-- empty: stereo_depth.launch's (the live 5) -->
   <arg name="max_disparity" default="256"/>           <!-- input-image pixels -->
   <arg name="rviz" default="false"/>
   <arg name="frame" default="stereo_left_optical_frame"/>  <!-- rviz's fixed frame: the bag's left optical frame -->
@@ -22,11 +29,13 @@
     <arg name="device" value="$(arg device)"/>
     <arg name="approximate_sync" value="$(arg approximate_sync)"/>
     <arg name="input_scale" value="$(arg input_scale)"/>
+    <!-- iterations goes in only when given, so stereo_depth.launch's default stays the one definition. -->
+    <arg if="$(eval iterations != '')" name="iterations" value="$(arg iterations)"/>
     <arg name="max_disparity" value="$(arg max_disparity)"/>
   </include>
-  <!-- loop is a flag of rosbag play, so it goes in only when asked for. -->
+  <!-- loop is a flag of rosbag play, so it goes in only when asked for ($(eval) must be the whole attribute). -->
   <node pkg="rosbag" type="play" name="player" required="true" output="screen"
-        args="--clock -r $(arg rate) $(eval '--loop' if loop else '') $(arg bag)"/>
+        args="$(eval '--clock -r ' + str(arg('rate')) + (' --loop ' if loop else ' ') + str(arg('bag')))"/>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" ns="$(arg camera)"
         args="-d $(find mlg_stereo)/config/stereo_depth.rviz -f $(arg frame)"/>
 </launch>

@@ -1,30 +1,43 @@
 <!-- Stereo depth for a rectified camera pair, as a drop-in for stereo_image_proc's disparity/point cloud part.
-     Inputs:  <camera>/<left>/image_rect, <camera>/<left>/camera_info, <camera>/<right>/image_rect,
-              <camera>/<right>/camera_info
+     Inputs:  <camera>/<left>/<image>, <camera>/<left>/camera_info, <camera>/<right>/<image>,
+              <camera>/<right>/camera_info (rectified: rectify upstream; <image> is image_rect by default)
      Outputs: <camera>/disparity, <camera>/depth/image_rect + depth/camera_info, <camera>/points2,
-              <camera>/confidence, /diagnostics
-     Example: roslaunch mlg_stereo stereo_depth.launch camera:=stereo backend:=sgbm -->
+              <camera>/confidence, <camera>/disparity_image, /diagnostics
+     A stereo_image_proc in the same namespace publishes disparity and points2 too: run one of them, or give this
+     one its own namespace (camera:=/my_stereo_mlg left:=/my_stereo/left right:=/my_stereo/right).
+     Example (the network with the live settings below, a pair whose left and right stamps differ):
+       roslaunch mlg_stereo stereo_depth.launch camera:=/my_stereo left:=left right:=right approximate_sync:=true
+     Every setting of cfg/StereoDepth.cfg is an argument here with the .cfg's default, except where a comment says
+     the launch file starts with the live-camera value instead. Parameters: docs/ros.md. -->
 <launch>
   <arg name="camera" default="stereo"/>                <!-- namespace of the pair -->
   <arg name="left" default="left"/>                    <!-- sub-namespace of the left camera -->
   <arg name="right" default="right"/>
-  <!-- weights file: the model distilled for these live settings (about 7 % less time a frame, as precise
-       there). With input_scale:=0 and more iterations (mlg_stereo infer's quality) give the default model:
-       model:=$(rospack find mlg_stereo)/models/mlg_stereo_default.safetensors (an empty value in XML means it too) -->
+  <arg name="image" default="image_rect"/>             <!-- image topic in both sub-namespaces; image_rect_color for a coloured cloud -->
+  <!-- weights file: the live model, distilled from the default model for these live settings
+       (docs/training.md, "The live model"). For mlg_stereo infer's quality give the default model with
+       input_scale:=0 iterations:=32: model:=$(rospack find mlg_stereo)/models/mlg_stereo_default.safetensors
+       (an empty value means the default model too) -->
   <arg name="model" default="$(find mlg_stereo)/models/mlg_stereo_live.safetensors"/>
   <arg name="backend" default="mlg"/>                  <!-- mlg | sgbm | torchscript -->
   <arg name="config" default=""/>                      <!-- mlg random-weights configuration (tests) -->
   <arg name="device" default="cpu"/>                   <!-- cpu | cuda | cuda:N -->
   <arg name="precision" default="auto"/>               <!-- auto (bf16 features on AVX512-BF16 CPUs) | fp32 | fp16 | bf16 -->
-  <arg name="num_threads" default="0"/>                <!-- 0 = all cores -->
+  <arg name="num_threads" default="0"/>
+  <!-- SGBM's parameters (the sgbm backend's, and the fusion's of mlg): stereo_image_proc | opencv
+       (OpenCV's recommended settings: block 5, 3-way; docs/ros.md) -->
+  <arg name="sgbm_preset" default="stereo_image_proc"/>                <!-- 0 = all cores -->
   <arg name="approximate_sync" default="false"/>       <!-- false: ExactTime (identical stamps) -->
   <arg name="approximate_sync_max_interval" default="0.0"/>
   <arg name="queue_size" default="5"/>
   <arg name="image_transport" default="raw"/>
   <arg name="depth_encoding" default="32FC1"/>         <!-- 32FC1 metres (NaN) | 16UC1 millimetres (0) -->
+  <!-- 32FC1: REP 117's +Inf beyond max_depth or at zero disparity, -Inf below min_depth; false: NaN for all
+       three. 16UC1 has no infinities: always 0. -->
+  <arg name="depth_rep117" default="true"/>
   <!-- Initial dynamic reconfigure values (rqt_reconfigure changes them at run time). -->
-  <!-- Live-camera defaults: a 640x480 stream at 10 Hz gets 2 Hz or more on two CPU cores (docs/performance.md,
-       "A live camera"); input_scale:=0 iterations:=32 gives the offline quality of `mlg_stereo infer`. -->
+  <!-- Live-camera defaults (the rate and accuracy they give: README, docs/performance.md "A live camera");
+       input_scale:=0 iterations:=32 with the default model gives the offline quality of `mlg_stereo infer`. -->
   <arg name="iterations" default="5"/>                 <!-- at most; convergence_px may stop earlier -->
   <arg name="warm_start" default="false"/>             <!-- start from the previous frame's result (costs accuracy with the shipped weights) -->
   <arg name="convergence_px" default="0.1"/>           <!-- stop iterating below this mean update, px; 0 = never -->
@@ -35,14 +48,22 @@
   <!-- 0 = auto: the range fits the model's trained one. The network at half scale (a live camera's rate); SGBM
        at the input's, as stereo_image_proc. -->
   <arg name="input_scale" default="$(eval 0.5 if backend == 'mlg' else 0.0)"/>
+  <arg name="max_latency_ms" default="0.0"/>           <!-- budget from arrival to publication, ms; 0 = off -->
+  <arg name="min_depth" default="0.0"/>                <!-- m: nearer is invalid (-Inf with depth_rep117) -->
+  <arg name="max_depth" default="1000.0"/>             <!-- m: farther is invalid (+Inf with depth_rep117) -->
+  <arg name="confidence_threshold" default="0.0"/>     <!-- pixels of lower confidence are invalid; 0 keeps all -->
   <arg name="point_cloud_decimation" default="1"/>
   <arg name="points_max_rate" default="0.0"/>
+  <!-- the dummy pair matched once at start, at these settings: your camera's size, so that its first frame is
+       not the one that pays for the allocator pools and caches -->
+  <arg name="warmup_width" default="640"/>
+  <arg name="warmup_height" default="480"/>
   <arg name="manager" default="stereo_depth_manager"/> <!-- an existing manager when start_manager is false -->
   <arg name="start_manager" default="true"/>
   <arg name="respawn" default="false"/>
-  <!-- libgomp's threads spin at every barrier by default; beside another busy process that turns a frame of
-       1 s into 17 s (docs/performance.md). PASSIVE costs about 6 % on an idle machine. Read when the manager
-       starts: a manager of your own needs the same environment variable. -->
+  <!-- libgomp's threads spin at every barrier by default; beside another busy process that makes a frame many
+       times slower, and PASSIVE costs a few percent on an idle machine (docs/performance.md, "Beside another busy
+       process"). Read when the manager starts: a manager of your own needs the same environment variable. -->
   <arg name="omp_wait_policy" default="PASSIVE"/>
 
   <group ns="$(arg camera)">
@@ -52,9 +73,9 @@
     </node>
     <node pkg="nodelet" type="nodelet" name="stereo_depth" output="screen" respawn="$(arg respawn)"
           args="load mlg_stereo/stereo_depth $(arg manager)">
-      <remap from="left/image_rect" to="$(arg left)/image_rect"/>
+      <remap from="left/image_rect" to="$(arg left)/$(arg image)"/>
       <remap from="left/camera_info" to="$(arg left)/camera_info"/>
-      <remap from="right/image_rect" to="$(arg right)/image_rect"/>
+      <remap from="right/image_rect" to="$(arg right)/$(arg image)"/>
       <remap from="right/camera_info" to="$(arg right)/camera_info"/>
       <param name="model" value="$(arg model)"/>
       <param name="backend" value="$(arg backend)"/>
@@ -62,19 +83,27 @@
       <param name="device" value="$(arg device)"/>
       <param name="precision" value="$(arg precision)"/>
       <param name="num_threads" value="$(arg num_threads)"/>
+      <param name="sgbm_preset" value="$(arg sgbm_preset)"/>
       <param name="approximate_sync" value="$(arg approximate_sync)"/>
       <param name="approximate_sync_max_interval" value="$(arg approximate_sync_max_interval)"/>
       <param name="queue_size" value="$(arg queue_size)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
       <param name="depth_encoding" value="$(arg depth_encoding)"/>
+      <param name="warmup_width" value="$(arg warmup_width)"/>
+      <param name="warmup_height" value="$(arg warmup_height)"/>
+      <param name="depth_rep117" value="$(arg depth_rep117)"/>
       <param name="iterations" value="$(arg iterations)"/>
       <param name="refinement_radius" value="$(arg refinement_radius)"/>
       <param name="sgbm_fusion" value="$(arg sgbm_fusion)"/>
       <param name="learned_refinement" value="$(arg learned_refinement)"/>
       <param name="max_disparity" value="$(arg max_disparity)"/>
       <param name="input_scale" value="$(arg input_scale)"/>
+      <param name="max_latency_ms" value="$(arg max_latency_ms)"/>
       <param name="warm_start" value="$(arg warm_start)"/>
       <param name="convergence_px" value="$(arg convergence_px)"/>
+      <param name="min_depth" value="$(arg min_depth)"/>
+      <param name="max_depth" value="$(arg max_depth)"/>
+      <param name="confidence_threshold" value="$(arg confidence_threshold)"/>
       <param name="point_cloud_decimation" value="$(arg point_cloud_decimation)"/>
       <param name="points_max_rate" value="$(arg points_max_rate)"/>
     </node>

@@ -84,9 +84,9 @@ run test middeval3_q middeval3 "$DATA/middeval3_q_images"
 import glob, json, os, sys
 out = sys.argv[1]
 f = lambda v: '%.2f' % v if v is not None else ''
-print('| group | set | range px | column | bad 1 % | bad 2 % | EPE px | bad 2 % where SGBM answers | EPE there | '
-      'bad 2 % non-occluded | density % | photometric error | LR consistency % |')
-print('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
+print('| group | set | range px | column | bad 1 % | bad 2 % | EPE px | bad 1 % where SGBM answers | bad 2 % there | '
+      'EPE there | bad 2 % non-occluded | density % | photometric error | LR consistency % |')
+print('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|')
 for group in ('selection', 'test'):
     for path in sorted(glob.glob(os.path.join(out, group, '*', 'results.json'))):
         j = json.load(open(path))
@@ -97,12 +97,13 @@ for group in ('selection', 'test'):
             m, a, n = b.get('mean'), b.get('mean_sgbm_answers'), b.get('mean_nonocc')
             photo = [p for p in b['pairs'] if 'photometric_error' in p]
             if m and m.get('evaluated_pixels'):
-                print('| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | | |' % (
-                    group, name, rng, column, f(m['bad_1']), f(m['bad_2']), f(m['epe']), f(a['bad_2']), f(a['epe']),
+                print('| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | | |' % (
+                    group, name, rng, column, f(m['bad_1']), f(m['bad_2']), f(m['epe']), f(a['bad_1']), f(a['bad_2']),
+                    f(a['epe']),
                     f(n['bad_2']) if n else '', f(100 * m['density'])))
             elif photo and not column.startswith('sgbm '):
                 mean = lambda k: sum(p[k] for p in photo) / len(photo)
-                print('| %s | %s | %s | %s | | | | | | | %s | %s | %s |' % (
+                print('| %s | %s | %s | %s | | | | | | | | %s | %s | %s |' % (
                     group, name, rng, column, f(100 * mean('density')), f(mean('photometric_error')),
                     f(mean('lr_consistency'))))
 PY

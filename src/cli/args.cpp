@@ -7,6 +7,10 @@
 
 #include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/setting_ranges.hpp"
+#include "mlg_stereo/common/split_list.hpp"
+#ifdef MLG_STEREO_HAVE_OPENCV
+#include "mlg_stereo/matchers/sgbm_matcher.hpp"
+#endif
 
 namespace mlg_stereo {
 namespace cli {
@@ -135,46 +139,95 @@ std::string precision_value(const ParsedArgs& a, const std::string& device) {
   return precision_value_of(a.value("precision", "auto"), device);
 }
 
-OptionSpec iterations_option() {
-  return {"iters", "N",
-          "refinement iterations of iterative backends (mlg), " + range_text(ranges::kMinIterations, ranges::kMaxIterations) +
-              " (default 32)"};
-}
-
-OptionSpec refinement_option() {
-  return {"refine", "R",
-          "mlg: half-width (matched px) of the band around the network's estimate that semi-global matching "
-          "refines it in, 0 = off, " + range_text(0, ranges::kMaxRefinementRadius) + " (default " +
-              std::to_string(ranges::kDefaultRefinementRadius) + ")"};
-}
-
 OptionSpec precision_option() {
   return {"precision", "P",
           "auto (default: mlg's feature network in bf16 on CPUs with AVX512-BF16, fp32 elsewhere) | fp32 | fp16 | bf16"};
 }
 
-OptionSpec sgbm_fusion_option() {
-  return {"no-sgbm-fusion", "",
-          "mlg: keep the network's disparity everywhere (default: where SGBM answers at the same range and its "
-          "census cost is clearly lower, take SGBM's)"};
+namespace {
+
+double default_of(const SettingInfo& row, SettingDefaults defaults) {
+  return defaults == SettingDefaults::Node ? row.node_default : row.cli_default;
 }
 
-bool sgbm_fusion_value(const ParsedArgs& a) { return !a.flag("no-sgbm-fusion"); }
-
-OptionSpec learned_refinement_option() {
-  return {"no-learned-refinement", "",
-          "mlg: leave out the model file's learned full-resolution refinement (default: after the fusion, where "
-          "the file has one)"};
+bool contains(const std::vector<std::string>& names, const std::string& name) {
+  return std::find(names.begin(), names.end(), name) != names.end();
 }
 
-bool learned_refinement_value(const ParsedArgs& a) { return !a.flag("no-learned-refinement"); }
-
-int iterations_value(const ParsedArgs& a) {
-  return a.int_value("iters", 32, ranges::kMinIterations, ranges::kMaxIterations);
+std::string range_of(const SettingInfo& row) {
+  if (row.name == "input_scale") return "auto or " + format_setting(row, ranges::kMinScale) + ".." + format_setting(row, row.max);
+  return format_setting(row, row.min) + ".." + format_setting(row, row.max) + (row.unit.empty() ? "" : " " + row.unit);
 }
 
-int refinement_value(const ParsedArgs& a) {
-  return a.int_value("refine", ranges::kDefaultRefinementRadius, 0, ranges::kMaxRefinementRadius);
+std::string metavar_of(const SettingInfo& row) {
+  if (row.type == SettingType::Int) return "N";
+  return row.unit.empty() ? "X" : "V";
+}
+
+}  // namespace
+
+std::string setting_option_name(const SettingInfo& row, SettingDefaults defaults) {
+  if (row.type != SettingType::Bool) return row.flag;
+  return default_of(row, defaults) != 0.0 ? "no-" + row.flag : row.flag;
+}
+
+std::vector<OptionSpec> frame_setting_options(SettingDefaults defaults, const std::vector<std::string>& repeatable,
+                                              const std::vector<std::string>& omit) {
+  std::vector<OptionSpec> options;
+  for (const SettingInfo& row : match_setting_table()) {
+    const std::string name = setting_option_name(row, defaults);
+    if (row.flag.empty() || contains(omit, name)) continue;
+    const double d = default_of(row, defaults);
+    if (row.type == SettingType::Bool) {
+      options.push_back({name, "", (d != 0.0 ? "leave out: " : "switch on: ") + row.help + " (default " +
+                                       format_setting(row, d) + ")"});
+      continue;
+    }
+    const std::string shown = row.name == "input_scale" && d == 0.0 ? "auto" : format_setting(row, d);
+    options.push_back({name, metavar_of(row), row.help + ", " + range_of(row) + " (default " + shown + ")",
+                       contains(repeatable, name)});
+  }
+  return options;
+}
+
+MatchSettings frame_setting_values(const ParsedArgs& a, SettingDefaults defaults,
+                                   const std::vector<std::string>& omit) {
+  MatchSettings s = defaults == SettingDefaults::Node ? node_match_settings() : MatchSettings();
+  for (const SettingInfo& row : match_setting_table()) {
+    const std::string name = setting_option_name(row, defaults);
+    if (row.flag.empty() || !a.has(name) || contains(omit, name)) continue;
+    if (row.type == SettingType::Bool) {
+      set_setting(s, row.name, default_of(row, defaults) != 0.0 ? 0.0 : 1.0);
+      continue;
+    }
+    const std::string text = a.value(name);
+    double v = 0;
+    if (row.name == "input_scale" && text == "auto") {
+      v = 0.0;
+    } else if (row.type == SettingType::Int) {
+      v = a.int_value(name, 0, static_cast<int>(row.min), static_cast<int>(row.max));
+    } else {
+      v = a.double_value(name, 0.0);
+      const double lo = row.name == "input_scale" ? ranges::kMinScale : row.min;
+      if (!(v >= lo && v <= row.max)) {
+        throw ValueError("--" + name + " must be in " + range_of(row) + ", got " + text);
+      }
+    }
+    set_setting(s, row.name, v);
+  }
+  return s;
+}
+
+std::vector<std::string> list_value(const ParsedArgs& a, const std::string& option, const std::string& fallback,
+                                    const std::vector<std::string>& allowed, const std::string& allowed_text) {
+  const auto items = split_list(a.value(option, fallback), ',');
+  if (items.empty()) throw ValueError("--" + option + ": none named (allowed: " + allowed_text + ")");
+  for (const auto& item : items) {
+    if (std::find(allowed.begin(), allowed.end(), item) == allowed.end()) {
+      throw ValueError("--" + option + ": unknown value '" + item + "' (allowed: " + allowed_text + ")");
+    }
+  }
+  return items;
 }
 
 std::string range_text(int lo, int hi) { return std::to_string(lo) + ".." + std::to_string(hi); }
@@ -209,15 +262,6 @@ std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::str
   }
 }
 
-double parse_scale(const ParsedArgs& a, const std::string& option) {
-  if (a.value(option, "auto") == "auto") return 0.0;
-  const double scale = a.double_value(option, 1.0);
-  if (!(scale > 0.0 && scale <= 1.0)) {
-    throw ValueError("--" + option + " must be auto or in (0, 1], got " + a.value(option));
-  }
-  return scale;
-}
-
 int run_command(const std::string& name, const ArgParser& parser, const std::string& usage, int argc, char** argv,
                 const std::function<int(const ParsedArgs&)>& body) {
   const std::vector<std::string> args(argv + 1, argv + argc);
@@ -238,6 +282,21 @@ int run_command(const std::string& name, const ArgParser& parser, const std::str
 }
 
 #ifdef MLG_STEREO_HAVE_OPENCV
+OptionSpec sgbm_preset_option() {
+  return {"sgbm-preset", "NAME",
+          "SGBM's parameters, of the sgbm backend and of the SGBM fusion: " + sgbm_preset_names_text() +
+              " (default " + kDefaultSgbmPreset + "; opencv: OpenCV's recommended settings, block 5, 3-way)"};
+}
+
+std::string sgbm_preset_value(const ParsedArgs& a) {
+  const std::string name = a.value("sgbm-preset", kDefaultSgbmPreset);
+  const auto& names = sgbm_preset_names();
+  if (std::find(names.begin(), names.end(), name) == names.end()) {
+    throw ValueError("--sgbm-preset: unknown value '" + name + "' (allowed: " + sgbm_preset_names_text() + ")");
+  }
+  return name;
+}
+
 StereoDatasetKind dataset_kind_value(const ParsedArgs& a, const std::string& fallback) {
   try {
     return parse_stereo_dataset_kind(a.value("dataset", fallback));

@@ -14,6 +14,8 @@
 #include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/cpu_autocast.hpp"
 #include "mlg_stereo/common/setting_ranges.hpp"
+#include "mlg_stereo/common/frame_settings_table.hpp"
+#include "mlg_stereo/common/stage_names.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/cli/args.hpp"
 #include "mlg_stereo/cli/commands.hpp"
@@ -29,11 +31,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mlg_stereo/io/image_io.hpp"
-#include "mlg_stereo/matchers/guided_refinement.hpp"
-#include "mlg_stereo/matchers/learned_refinement.hpp"
-#include "mlg_stereo/matchers/sgbm_fusion.hpp"
-#include "mlg_stereo/matchers/sgbm_matcher.hpp"
-#include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "mlg_stereo/matchers/frame_pipeline.hpp"
 #endif
 #ifdef MLG_STEREO_HAVE_CUDA
 #include <c10/cuda/CUDACachingAllocator.h>
@@ -46,21 +44,16 @@ using cli::UsageError;
 using cli::ValueError;
 using Clock = std::chrono::steady_clock;
 
-const cli::ArgParser& parser() {
-  static const cli::ArgParser p({
+// Per-frame settings bench handles itself (--iters: a case each) or has no use for (no stream).
+const std::vector<std::string> kOwnOptions{"iters", "warm-start"};
+
+std::vector<cli::OptionSpec> options() {
+  std::vector<cli::OptionSpec> o{
       {"config", "NAME", "configuration with random weights (default tiny)"},
       {"model", "FILE", "a model file instead"},
       {"size", "WxH", "input size (repeatable; default 640x480)", true},
       {"iters", "N", "iteration count, " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
-                         " (repeatable; default 8)", true},
-      {"refine", "R", "the mlg backend's refinement band, matched px, " + cli::range_text(0, ranges::kMaxRefinementRadius) +
-                          ", 0 = off (default " + std::to_string(ranges::kDefaultRefinementRadius) +
-                          "; timed as the stage 'refinement'; builds without OpenCV have none)"},
-      {"no-sgbm-fusion", "", "leave out the mlg backend's SGBM fusion (default: timed as the stage 'sgbm_fusion', "
-                             "SGBM at --max-disp included; builds without OpenCV have none)"},
-      {"no-learned-refinement", "", "leave out the model file's learned full-resolution refinement (default: timed "
-                                    "as the stage 'learned_refinement' where the file has one)"},
-      {"max-disp", "D", "network disparity range, " + cli::network_disparity_help() + " (default 192)"},
+                         " (repeatable: a case each; default 8)", true},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       {"precision", "P", "auto | fp32 | fp16 | bf16 (repeatable; default auto: bf16 feature network on CPUs with "
                             "AVX512-BF16, fp32 elsewhere)", true},
@@ -77,7 +70,20 @@ const cli::ArgParser& parser() {
                     "out) and print them with the GFLOP/s achieved in the timed runs"},
       {"json", "FILE", "also write the results as JSON"},
       {"help", "", "show this help"},
-  });
+  };
+  // The per-frame settings as infer takes them, but --iters (above). With OpenCV a case is
+  // infer's frame (matchers/frame_pipeline.hpp: the network, the stages after it, upsampling), each stage
+  // timed under its name; builds without OpenCV time the network alone at full scale.
+  const auto frame = cli::frame_setting_options(cli::SettingDefaults::CommandLine, {}, kOwnOptions);
+  o.insert(o.begin() + 4, frame.begin(), frame.end());  // after --iters
+#ifdef MLG_STEREO_HAVE_OPENCV
+  o.insert(o.end() - 1, cli::sgbm_preset_option());  // SGBM's, timed beside the frame and in the fusion
+#endif
+  return o;
+}
+
+const cli::ArgParser& parser() {
+  static const cli::ArgParser p(options());
   return p;
 }
 
@@ -102,14 +108,12 @@ struct CaseResult {
 };
 
 struct BenchSettings {
-  std::string config = "tiny", model, device = "cpu", left, right, json;
+  std::string config = "tiny", model, device = "cpu", left, right, json, sgbm_preset = "stereo_image_proc";
   std::vector<Case> cases;
-  int64_t max_disparity = 192, runs = 3;
+  MatchSettings options;  // iterations per case
+  int64_t runs = 3;
   int threads = 0;
-  int refinement_radius = ranges::kDefaultRefinementRadius;
   bool sgbm = true;
-  bool sgbm_fusion = true;
-  bool learned_refinement = true;
   bool kernels = false;  // --kernels
   bool flops = false;    // --flops
 };
@@ -125,13 +129,13 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   s.left = a.value("left");
   s.right = a.value("right");
   s.json = a.value("json");
-  s.max_disparity = cli::network_disparity_value(a, "max-disp", 192);
+  s.options = cli::frame_setting_values(a, cli::SettingDefaults::CommandLine, kOwnOptions);
   s.runs = a.int_value("runs", 3, 1, 1000);
-  s.refinement_radius = cli::refinement_value(a);
   s.threads = a.int_value("threads", 0, 0, 1024);
   s.sgbm = !a.flag("no-sgbm");
-  s.sgbm_fusion = cli::sgbm_fusion_value(a);
-  s.learned_refinement = cli::learned_refinement_value(a);
+#ifdef MLG_STEREO_HAVE_OPENCV
+  s.sgbm_preset = cli::sgbm_preset_value(a);
+#endif
   s.kernels = a.flag("kernels");
   s.flops = a.flag("flops");
   auto sizes = a.values("size");
@@ -214,11 +218,12 @@ cv::Mat bgr_of(const torch::Tensor& t) {
 }
 #endif
 
-double run_sgbm(const Pair& pair, int64_t max_disparity, int64_t runs) {
+double run_sgbm(const Pair& pair, int64_t max_disparity, int64_t runs, const std::string& preset) {
 #ifdef MLG_STEREO_HAVE_OPENCV
   const cv::Mat l = bgr_of(pair.left), r = bgr_of(pair.right);
   MatcherSpec spec;
   spec.backend = "sgbm";
+  spec.sgbm_preset = preset;
   auto sgbm = create_matcher(spec);
   MatchOptions options;
   options.max_disparity = static_cast<int>(max_disparity);
@@ -231,7 +236,7 @@ double run_sgbm(const Pair& pair, int64_t max_disparity, int64_t runs) {
   }
   return median(ms);
 #else
-  (void)pair, (void)max_disparity, (void)runs;
+  (void)pair, (void)max_disparity, (void)runs, (void)preset;
   return -1;
 #endif
 }
@@ -253,38 +258,6 @@ double peak_mb(const torch::Device& device) {
 #endif
 }
 
-#ifdef MLG_STEREO_HAVE_OPENCV
-// What the mlg backend does after the network (matchers/mlg_matcher.cpp), on the CPU, on the grey views it
-// would see (io's to_grey8 of the BGR images): the band refinement, then SGBM and the fusion with it, then the
-// learned refinement where the model file has one.
-void post_process(const cv::Mat& left, const cv::Mat& right, const torch::Tensor& disparity, const BenchSettings& s,
-                  FullResolutionRefinement& learned, StageTimer& timer) {
-  auto d = disparity.to(torch::kCPU, torch::kFloat32).contiguous();
-  cv::Mat estimate(left.rows, left.cols, CV_32FC1, d.data_ptr<float>());
-  if (s.refinement_radius > 0) {
-    GuidedRefinementOptions options;
-    options.radius = s.refinement_radius;
-    estimate = refine_in_band(left, right, estimate, options).disparity;
-    timer.mark("refinement");
-  }
-  if (s.sgbm_fusion) {
-    static const auto sgbm = [] {
-      MatcherSpec spec;
-      spec.backend = "sgbm";
-      return create_sgbm_matcher(spec);
-    }();
-    MatchOptions options;
-    options.max_disparity = static_cast<int>(s.max_disparity);
-    estimate = fuse_with_sgbm(left, right, estimate, sgbm->match(left, right, options).disparity).disparity;
-    timer.mark("sgbm_fusion");
-  }
-  if (learned && s.learned_refinement) {
-    apply_learned_refinement(learned, left, right, estimate);
-    timer.mark("learned_refinement");
-  }
-}
-#endif
-
 // One more pass with the operations counted, per network stage (the refinement and fusion are integer work).
 std::map<std::string, double> count_stage_gflop(MlgStereo& model, const torch::Tensor& l, const torch::Tensor& r,
                                                 const RunSettings& settings, const torch::Device& device) {
@@ -299,56 +272,110 @@ std::map<std::string, double> count_stage_gflop(MlgStereo& model, const torch::T
   return gflop;
 }
 
-CaseResult run_case(MlgStereo& model, FullResolutionRefinement& learned, const BenchSettings& s, const Case& c,
-                    const torch::Device& device) {
-  const auto pair = make_pair(s, c.width, c.height);
-  const auto precision = parse_precision(c.precision, device);
-  const auto dtype = storage_dtype(precision, device);
-  model->to(device, dtype);
-  if (device.is_cpu()) convolutions_to_channels_last(*model);  // as the mlg backend (matchers/mlg_matcher.cpp)
-  if (learned) {  // as the mlg backend: bf16 convolutions where the feature network runs bf16
-    learned->to(device, uses_cpu_autocast(precision, device) ? torch::kBFloat16 : torch::kFloat32);
-    if (device.is_cpu()) convolutions_to_channels_last(*learned);
-  }
-  const auto l = pair.left.to(device, dtype), r = pair.right.to(device, dtype);
-  RunSettings settings{c.iterations, s.max_disparity, false};
-  settings.bf16_features = uses_cpu_autocast(precision, device);
-#ifdef MLG_STEREO_HAVE_OPENCV
-  const cv::Mat grey_left = to_grey8(bgr_of(pair.left)), grey_right = to_grey8(bgr_of(pair.right));
-#endif
-  torch::InferenceMode guard;
-  model->forward(l, r, settings);  // warm-up: allocator pools, position-embedding caches
-  reset_peak(device);
+// The network's range for a build without the frame pipeline: the input range rounded up as the mlg backend
+// rounds it (steps of 32 within the network's bounds), at full scale.
+int64_t network_range(int max_disparity) {
+  return std::clamp((max_disparity + ranges::kNetworkDisparityStep - 1) / ranges::kNetworkDisparityStep *
+                        ranges::kNetworkDisparityStep,
+                    ranges::kMinNetworkDisparity, ranges::kMaxNetworkDisparity);
+}
+
+struct Timings {
   std::map<std::string, std::vector<double>> stages;
   std::vector<double> totals;
+};
+
+#ifdef MLG_STEREO_HAVE_OPENCV
+// A case as infer runs a frame (matchers/frame_pipeline.hpp): the mlg backend, the stages after it and
+// upsampling, each stage under its own name (the backend's "match/<stage>" without the prefix).
+Timings time_frames(const BenchSettings& s, const Case& c, const Pair& pair, const torch::Device& device) {
+  MatcherSpec spec;
+  spec.model = s.model;
+  spec.config = s.model.empty() ? s.config : "";
+  spec.device = s.device;
+  spec.precision = c.precision;
+  spec.num_threads = s.threads;
+  spec.sgbm_preset = s.sgbm_preset;
+  auto matcher = create_matcher(spec);
+  const cv::Mat left = bgr_of(pair.left), right = bgr_of(pair.right);
+  MatchOptions options(s.options);
+  options.iterations = static_cast<int>(c.iterations);
+  match_frame(*matcher, left, right, options);  // warm-up: allocator pools, position-embedding caches
+  reset_peak(device);
+  Timings t;
+  for (int64_t i = 0; i < s.runs; ++i) {
+    const auto start = Clock::now();
+    const auto step = match_frame(*matcher, left, right, options);
+    t.totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+    for (const auto& [stage, ms] : step.match.result.stage_ms) {
+      if (stage == "match") continue;  // the sum of its parts below
+      t.stages[stage.rfind("match/", 0) == 0 ? stage.substr(6) : stage].push_back(ms);
+    }
+  }
+  return t;
+}
+#endif
+
+#ifndef MLG_STEREO_HAVE_OPENCV
+// A case in a build without OpenCV: the network's forward pass alone.
+Timings time_network(MlgStereo& model, const BenchSettings& s, const Case& c, const Pair& pair,
+                     const torch::Device& device) {
+  const auto precision = parse_precision(c.precision, device);
+  prepare_for_inference(model, nullptr, device, precision);
+  const auto dtype = storage_dtype(precision, device);
+  const auto l = pair.left.to(device, dtype), r = pair.right.to(device, dtype);
+  RunSettings settings{c.iterations, network_range(s.options.max_disparity), false};
+  settings.bf16_features = uses_cpu_autocast(precision, device);
+  torch::InferenceMode guard;
+  model->forward(l, r, settings);  // warm-up
+  reset_peak(device);
+  Timings t;
   for (int64_t i = 0; i < s.runs; ++i) {
     StageTimer timer(device);
     const auto start = Clock::now();
-    const auto output = model->forward(l, r, settings, &timer);
+    model->forward(l, r, settings, &timer);
     timer.mark("upsampling");  // syncs the device for the total
-#ifdef MLG_STEREO_HAVE_OPENCV
-    post_process(grey_left, grey_right, output.disparity, s, learned, timer);
-#endif
-    totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
-    for (const auto& [k, v] : timer.stages_ms()) stages[k].push_back(v);
+    t.totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+    for (const auto& [k, v] : timer.stages_ms()) t.stages[k].push_back(v);
   }
+  return t;
+}
+#endif
+
+CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, const torch::Device& device) {
+  const auto pair = make_pair(s, c.width, c.height);
+  const auto precision = parse_precision(c.precision, device);
+#ifdef MLG_STEREO_HAVE_OPENCV
+  const Timings t = time_frames(s, c, pair, device);
+#else
+  const Timings t = time_network(model, s, c, pair, device);
+#endif
   CaseResult out;
   out.c = c;
   out.ran = precision_ran(precision, device);
   out.peak_memory_mb = peak_mb(device);
-  for (const auto& [k, v] : stages) out.stages_ms[k] = median(v);
+  for (const auto& [k, v] : t.stages) out.stages_ms[k] = median(v);
   out.stages_ms["lgru_per_iteration"] = out.stages_ms["lgru_iterations"] / static_cast<double>(c.iterations);
-  out.total_ms = median(totals);
-  if (s.flops) out.stages_gflop = count_stage_gflop(model, l, r, settings, device);
-  if (s.sgbm) out.sgbm_ms = run_sgbm(pair, s.max_disparity, s.runs);
+  out.total_ms = median(t.totals);
+  if (s.flops) {
+    prepare_for_inference(model, nullptr, device, precision);
+    RunSettings settings{c.iterations, network_range(s.options.max_disparity), false};
+    settings.bf16_features = uses_cpu_autocast(precision, device);
+    const auto dtype = storage_dtype(precision, device);
+    torch::InferenceMode guard;
+    out.stages_gflop = count_stage_gflop(model, pair.left.to(device, dtype), pair.right.to(device, dtype), settings, device);
+  }
+  if (s.sgbm) out.sgbm_ms = run_sgbm(pair, s.options.max_disparity, s.runs, s.sgbm_preset);
   return out;
 }
 
-const char* const kStageOrder[] = {"backbone_windows",   "backbone_full_image", "fusion_and_heads",
-                                   "local_cost_volume",  "initial_disparity",   "global_cost_volume",
-                                   "lgru_prepare",       "lgru_iterations",     "lgru_per_iteration",
-                                   "upsampling",         "refinement",          "sgbm_fusion",
-                                   "learned_refinement"};
+// The order a frame runs its stages in; others (none today) print after them.
+const char* const kStageOrder[] = {"resize",           "upload",           "backbone_windows",
+                                   "backbone_full_image", "fusion_and_heads", "local_cost_volume",
+                                   "initial_disparity", "global_cost_volume", "lgru_prepare",
+                                   "lgru_iterations",  "lgru_per_iteration", "upsampling",
+                                   "download",         kBandRefinementStage, kSgbmFusionStage,
+                                   kLearnedRefinementStage, kUpsamplingStage};
 
 void print_result(const CaseResult& r, const std::string& name, const std::string& device) {
   std::cout << std::fixed << std::setprecision(1) << name << " " << r.c.width << "x" << r.c.height << ", "
@@ -414,14 +441,13 @@ int run(const BenchSettings& s) {
     loaded = load_model(s.model);
   }
   MlgStereo model = loaded.model;
-  FullResolutionRefinement learned = loaded.refinement;
   model->eval();
   const std::string name = s.model.empty() ? s.config : model->config().name + " (" + s.model + ")";
   JsonValue cases = JsonValue::array();
   for (const auto& c : s.cases) {
-    const auto r = run_case(model, learned, s, c, device);
+    const auto r = run_case(model, s, c, device);
     print_result(r, name, s.device);
-    cases.push_back(result_json(r, model->config().name, s.device, s.max_disparity));
+    cases.push_back(result_json(r, model->config().name, s.device, s.options.max_disparity));
   }
   const JsonValue kernels = s.kernels ? cli::run_kernel_bench(device, s.runs) : JsonValue();
   if (!s.json.empty()) {

@@ -156,7 +156,7 @@ std::string eval_markdown(const EvalReportHeader& h, const std::vector<EvalColum
   std::string md = "# " + h.dataset + " (" + h.root + "), " + std::to_string(h.iterations) + " iterations, range " +
                    (h.given_range > 0 ? std::to_string(h.given_range) + " input px (given)"
                                       : std::string("the set's own per pair (column 'range px')")) +
-                   ", scale " + h.scale + "\n\n";
+                   ", scale " + h.scale + "\n\nSettings: " + describe_settings(h.settings) + "\n\n";
   for (const auto& c : columns) md += "- " + c.name + ": " + c.description + "\n";
   const auto& first = columns.front().pairs;
   const bool any_truth = std::any_of(first.begin(), first.end(), [](const EvalPairResult& p) { return p.has_truth; });
@@ -167,7 +167,8 @@ std::string eval_markdown(const EvalReportHeader& h, const std::vector<EvalColum
     md += "\n## Non-occluded pixels" + holes + "\n\n" + table(columns, PixelSet::NonOccluded);
   }
   if (any_truth) {
-    md += "\n## Pixels SGBM answers" + holes + "\n\nGround-truth pixels where SGBM (same range) has an estimate.\n\n" +
+    md += "\n## Pixels SGBM answers" + holes + "\n\nGround-truth pixels where SGBM (preset " + h.sgbm_reference +
+          ", same range) has an estimate.\n\n" +
           table(columns, PixelSet::SgbmAnswers);
   }
   if (any_without) md += "\n## Pairs without ground truth\n\n" + photometric_table(columns);
@@ -182,6 +183,10 @@ JsonValue eval_json(const EvalReportHeader& h, const std::vector<EvalColumn>& co
   j["given_range"] = static_cast<int64_t>(h.given_range);
   j["scale"] = h.scale;
   j["holes_are_errors"] = h.holes_are_errors;
+  j["sgbm_reference"] = h.sgbm_reference;
+  JsonValue settings = JsonValue::object();
+  for (const auto& row : match_setting_table()) settings[row.name] = setting_value(h.settings, row.name);
+  j["settings"] = settings;
   JsonValue backends = JsonValue::object();
   for (const auto& c : columns) {
     JsonValue b = JsonValue::object();

@@ -21,7 +21,7 @@
 #include "mlg_stereo/io/pfm.hpp"
 #include "mlg_stereo/io/ply.hpp"
 #include "mlg_stereo/io/stereo_datasets.hpp"
-#include "mlg_stereo/matchers/scaled_matching.hpp"
+#include "mlg_stereo/matchers/frame_pipeline.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/matchers/stereo_stream.hpp"
 #include "mlg_stereo/network/model_config.hpp"
@@ -41,15 +41,13 @@ struct InferSettings {
   std::string left, right, out_dir;
   std::string sequence;  // --sequence: a folder of frames instead of --left/--right
   StereoDatasetKind kind = StereoDatasetKind::MiddEval3;
-  bool warm_start = false;
   MatcherSpec spec;
-  MatchOptions options;
-  double scale = 1.0;
+  MatchOptions options;  // the table's settings; max_disparity in input px, input_scale the matching scale
   std::optional<StereoCalibration> calib;
 };
 
-const cli::ArgParser& parser() {
-  static const cli::ArgParser p({
+std::vector<cli::OptionSpec> options() {
+  std::vector<cli::OptionSpec> o{
       {"left", "FILE", "left rectified image (required unless --sequence)"},
       {"right", "FILE", "right rectified image (required unless --sequence)"},
       {"out", "DIR", "output folder, created if needed (required); with --sequence one subfolder a frame"},
@@ -57,22 +55,12 @@ const cli::ArgParser& parser() {
                           "0.1 s apart, instead of --left/--right"},
       {"dataset", "KIND", "layout of --sequence: middeval3 (default: one subfolder a frame, as `scenes --frames` "
                           "writes) | sequence (Karlsruhe I1_/I2_ files) | kitti2012 | kitti2015 | ... (as eval)"},
-      {"warm-start", "", "with --sequence: each frame starts from the previous frame's result while the stream is "
-                         "continuous and stops iterating once the mean update is below 0.1 px (the node's "
-                         "warm_start; matchers/stereo_stream.hpp); without it every frame is matched on its own"},
       {"backend", "NAME", "mlg (default) | sgbm | torchscript"},
       {"model", "FILE", "weights: .safetensors (mlg) or TorchScript .pt (torchscript)"},
       {"config", "NAME", "mlg only: configuration with random weights (plumbing and speed checks)"},
-      cli::iterations_option(),
-      cli::refinement_option(),
-      cli::sgbm_fusion_option(),
-      cli::learned_refinement_option(),
-      {"max-disp", "D", "disparity search range in input-image pixels, " +
-                            cli::range_text(ranges::kMinDisparityRange, ranges::kMaxDisparityRange) + " (default 256)"},
-      {"scale", "S", "match at S times the input size, 0 < S <= 1, or auto: the largest scale at which the "
-                     "range fits what the model was trained for; outputs stay at input size (default auto)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       cli::precision_option(),
+      cli::sgbm_preset_option(),
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
       {"calib", "FILE", "Middlebury calib.txt or KITTI/Karlsruhe calibration file"},
       {"fx", "F", "focal length in pixels (instead of --calib)"},
@@ -81,7 +69,16 @@ const cli::ArgParser& parser() {
       {"cx-right", "CXR", "right principal point x (default: --cx)"},
       {"cy", "CY", "principal point y, pixels"},
       {"help", "", "show this help"},
-  });
+  };
+  // The per-frame settings; --warm-start only with --sequence (each frame from the previous one's result while
+  // the stream is continuous, stopping once the mean update is below the node's convergence_px).
+  const auto frame = cli::frame_setting_options(cli::SettingDefaults::CommandLine);
+  o.insert(o.begin() + 8, frame.begin(), frame.end());  // after --config
+  return o;
+}
+
+const cli::ArgParser& parser() {
+  static const cli::ArgParser p(options());
   return p;
 }
 
@@ -149,7 +146,6 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
     a.require({"out"});
     s.sequence = a.value("sequence");
     s.kind = cli::dataset_kind_value(a, "middeval3");
-    s.warm_start = a.flag("warm-start");
   } else {
     if (a.has("dataset") || a.has("warm-start")) throw UsageError("--dataset and --warm-start need --sequence");
     a.require({"left", "right", "out"});
@@ -161,12 +157,10 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.device = cli::device_value(a);
   s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
-  s.options.iterations = cli::iterations_value(a);
-  s.options.refinement_radius = cli::refinement_value(a);
-  s.options.sgbm_fusion = cli::sgbm_fusion_value(a);
-  s.options.learned_refinement = cli::learned_refinement_value(a);
-  s.options.max_disparity = a.int_value("max-disp", 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
-  s.scale = cli::parse_scale(a, "scale");
+  s.spec.sgbm_preset = cli::sgbm_preset_value(a);
+  s.options = MatchOptions(cli::frame_setting_values(a, cli::SettingDefaults::CommandLine));
+  // A warm start stops iterating as the node does unless --convergence says otherwise.
+  if (s.options.warm_start && !a.has("convergence")) s.options.convergence_px = node_match_settings().convergence_px;
   s.calib = calibration(a);
   resolve_model(a, s.spec);
   return s;
@@ -227,7 +221,7 @@ int run(const InferSettings& s) {
   const std::unique_ptr<StereoMatcher> matcher = load_matcher(s);
   std::cout << "matching " << size_string(left) << "...\n" << std::flush;
   const auto match_start = Clock::now();
-  const ScaledMatch match = match_input_range(*matcher, left, right, s.options, s.scale);
+  const ScaledMatch match = match_frame(*matcher, left, right, s.options).match;
   const MatchResult& result = match.result;
   const double match_ms = ms_since(match_start);
   write_outputs(s, s.out_dir, left, result.disparity);
@@ -246,15 +240,13 @@ int run(const InferSettings& s) {
 int run_sequence(const InferSettings& s) {
   const auto entries = list_stereo_dataset(s.kind, s.sequence);
   const std::unique_ptr<StereoMatcher> matcher = load_matcher(s);
-  StreamOptions options;
-  options.warm_start = s.warm_start;
-  options.convergence_px = s.warm_start ? live_camera::kConvergencePx : 0.0;  // cold: each frame as `infer` alone
-  StereoStream stream(options);
+  StereoStream stream;
+  StreamContext context{&stream, 0.0, ""};
   for (size_t i = 0; i < entries.size(); ++i) {
     const StereoDatasetSample frame = read_stereo_sample(entries[i]);
     const auto start = Clock::now();
-    const StreamStep step = stream.match(*matcher, frame.left, frame.right, kSequenceFrameInterval * static_cast<double>(i),
-                                         "", s.options, s.scale);
+    context.stamp_s = kSequenceFrameInterval * static_cast<double>(i);
+    const StreamStep step = match_frame(*matcher, frame.left, frame.right, s.options, context);
     const double match_ms = ms_since(start);
     write_outputs(s, (fs::path(s.out_dir) / frame.name).string(), frame.left, step.match.result.disparity);
     std::cout << std::fixed << std::setprecision(1) << "frame " << frame.name << ": "

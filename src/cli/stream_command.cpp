@@ -22,7 +22,7 @@
 #include "mlg_stereo/evaluation/photometric_metrics.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/stereo_datasets.hpp"
-#include "mlg_stereo/matchers/stereo_stream.hpp"
+#include "mlg_stereo/matchers/frame_pipeline.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -32,8 +32,8 @@ using cli::UsageError;
 using cli::ValueError;
 using Clock = std::chrono::steady_clock;
 
-const cli::ArgParser& parser() {
-  static const cli::ArgParser p({
+std::vector<cli::OptionSpec> options() {
+  std::vector<cli::OptionSpec> o{
       {"root", "DIR", "the sequence: a folder of frames (required), e.g. `mlg_stereo scenes --frames 100` output's scene_000"},
       {"dataset", "KIND", "its layout: middeval3 (default) | sequence | kitti2012 | kitti2015 | ... (as eval)"},
       {"pairs", "LIST", "comma-separated frame names (default: all, in name order)"},
@@ -42,25 +42,24 @@ const cli::ArgParser& parser() {
       {"model", "FILE", "mlg weights (default: as stereo_depth.launch, models/mlg_stereo_live.safetensors)"},
       {"config", "NAME", "mlg with random weights of this configuration (plumbing checks only)"},
       {"rate", "HZ", "frame rate of the stream (default 10)"},
-      {"iters", "N", "mlg iterations, 1..64 (default: the node's launch default, " +
-                         std::to_string(live_camera::kIterations) + ")"},
-      cli::refinement_option(),
-      cli::sgbm_fusion_option(),
-      cli::learned_refinement_option(),
-      {"max-disp", "D", "disparity range in input px (default " + std::to_string(live_camera::kMaxDisparity) + ")"},
-      {"scale", "S", "matching scale of every backend, or auto (default: as stereo_depth.launch, " +
-                         std::to_string(live_camera::kInputScale).substr(0, 4) + " for mlg, auto for the others)"},
       {"budget-ms", "MS", "latency budget per frame for the iterations, 0 = none (default 0)"},
-      {"convergence", "PX", "stop iterating when the mean update is below this, input px, 0 = never (default 0.1)"},
-      {"warm-start", "", "start each frame from the previous one's result while the stream is continuous (the "
-                         "node's warm_start; default off, as the node)"},
       {"alone", "", "also match every processed frame cold on its own and compare its accuracy (untimed)"},
       {"out", "DIR", "write summary.md and BACKEND_frames.csv (one row per processed frame)"},
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       cli::precision_option(),
+      cli::sgbm_preset_option(),
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
       {"help", "", "show this help"},
-  });
+  };
+  // The per-frame settings at the node's defaults; without --scale the mlg backend matches at
+  // stereo_depth.launch's live scale and the others at auto, as the launch file starts them.
+  const auto frame = cli::frame_setting_options(cli::SettingDefaults::Node);
+  o.insert(o.begin() + 8, frame.begin(), frame.end());  // after --rate
+  return o;
+}
+
+const cli::ArgParser& parser() {
+  static const cli::ArgParser p(options());
   return p;
 }
 
@@ -81,8 +80,7 @@ struct StreamSettings {
   std::vector<std::string> backends, pairs;
   int64_t limit = -1;
   MatcherSpec spec;
-  MatchOptions options;
-  double scale = live_camera::kInputScale;  // the mlg backend's; without --scale SGBM runs at the input's, as in the node
+  MatchOptions options;  // the mlg backend's; without --scale the others run at auto, as in the node
   bool scale_given = false;
   double rate = 10;
   StreamOptions stream;
@@ -96,13 +94,7 @@ StreamSettings read_settings(const cli::ParsedArgs& a) {
   s.kind = cli::dataset_kind_value(a, "middeval3");
   s.root = a.value("root");
   s.out = a.value("out");
-  s.backends = split_list(a.value("backend", "mlg,sgbm"), ',');
-  for (const auto& b : s.backends) {
-    const auto& known = matcher_backends();
-    if (std::find(known.begin(), known.end(), b) == known.end())
-      throw ValueError("--backend: unknown backend '" + b + "' (allowed: " + matcher_backends_text() + ")");
-  }
-  if (s.backends.empty()) throw ValueError("--backend: no backend named");
+  s.backends = cli::list_value(a, "backend", "mlg,sgbm", matcher_backends(), matcher_backends_text());
   s.pairs = split_list(a.value("pairs"), ',');
   s.limit = a.int_value("limit", -1, 1, 1000000);
   if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
@@ -113,21 +105,14 @@ StreamSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.device = cli::device_value(a);
   s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
-  s.options.iterations = a.int_value("iters", live_camera::kIterations, ranges::kMinIterations, ranges::kMaxIterations);
-  s.options.refinement_radius = cli::refinement_value(a);
-  s.options.sgbm_fusion = cli::sgbm_fusion_value(a);
-  s.options.learned_refinement = cli::learned_refinement_value(a);
-  s.options.max_disparity =
-      a.int_value("max-disp", live_camera::kMaxDisparity, ranges::kMinDisparityRange, ranges::kMaxDisparityRange);
+  s.spec.sgbm_preset = cli::sgbm_preset_value(a);
+  s.options = MatchOptions(cli::frame_setting_values(a, cli::SettingDefaults::Node));
   s.options.time_budget_ms = a.double_value("budget-ms", 0);
   if (!(s.options.time_budget_ms >= 0)) throw ValueError("--budget-ms must be >= 0");
   s.scale_given = a.has("scale");
-  if (s.scale_given) s.scale = cli::parse_scale(a, "scale");
+  if (!s.scale_given) s.options.input_scale = live_camera::kInputScale;
   s.rate = a.double_value("rate", 10);
   if (!(s.rate > 0 && s.rate <= 1000)) throw ValueError("--rate must be in (0, 1000] Hz");
-  s.stream.warm_start = a.flag("warm-start");
-  s.stream.convergence_px = a.double_value("convergence", live_camera::kConvergencePx);
-  if (!(s.stream.convergence_px >= 0)) throw ValueError("--convergence must be >= 0");
   s.alone = a.flag("alone");
   return s;
 }
@@ -189,7 +174,7 @@ Played play(StereoMatcher& matcher, StereoStream& stream, const std::vector<Ster
     }
     const auto& f = frames[newest];
     const auto begin = Clock::now();
-    StreamStep step = stream.match(matcher, f.left, f.right, newest / s.rate, "", s.options, s.scale);
+    StreamStep step = match_frame(matcher, f.left, f.right, s.options, StreamContext{&stream, newest / s.rate, ""});
     const auto end = Clock::now();
     Output o;
     o.frame = newest;
@@ -230,14 +215,13 @@ void score(const StereoDatasetSample& f, const cv::Mat& disparity, double* bad_2
 
 void score_outputs(StereoMatcher& matcher, const std::vector<StereoDatasetSample>& frames, const StreamSettings& s,
                    bool alone, std::vector<Output>& outputs) {
-  StreamOptions cold = s.stream;
+  MatchOptions cold = s.options;  // each frame on its own
   cold.warm_start = false;
-  StereoStream single(cold);
   for (auto& o : outputs) {
     const auto& f = frames[o.frame];
     score(f, o.disparity, &o.bad_2, &o.epe, &o.photometric);
     if (!alone || f.disparity.empty()) continue;
-    const auto step = single.match(matcher, f.left, f.right, 0, "", s.options, s.scale);
+    const auto step = match_frame(matcher, f.left, f.right, cold);
     double epe = 0, photometric = 0;
     score(f, step.match.result.disparity, &o.bad_2_alone, &epe, &photometric);
   }
@@ -311,17 +295,15 @@ int run(const StreamSettings& s) {
   if (frames.empty()) throw std::runtime_error("no frames in " + s.root);
   const bool truth = !frames.front().disparity.empty();
   std::ostringstream md;
-  md << "# stream " << s.root << ": " << frames.size() << " frames at " << s.rate << " Hz, range " << s.options.max_disparity
-     << " px, scale " << (s.scale == kAutomaticScale ? std::string("auto") : fixed(s.scale, 3))
-     << (s.scale_given ? "" : " (mlg; the others auto)") << ", mlg "
-     << s.options.iterations << " iterations (convergence " << s.stream.convergence_px << " px, budget "
-     << s.options.time_budget_ms << " ms), warm start " << (s.stream.warm_start ? "on" : "off") << "\n\n"
+  md << "# stream " << s.root << ": " << frames.size() << " frames at " << s.rate << " Hz, budget "
+     << s.options.time_budget_ms << " ms\n\nSettings: " << describe_settings(s.options)
+     << (s.scale_given ? "" : " (input_scale: mlg's; the others auto)") << "\n\n"
      << "| backend | frames | outputs | rate Hz | latency p50 / p90 / max ms | warm % | iterations | "
      << (truth ? "bad-2 %" : "photometric error") << " | bad-2 alone % | worst ratio to alone (> 1.1) | first / last tenth |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& backend : s.backends) {
     StreamSettings run = s;  // what this backend gets
-    if (!s.scale_given && backend != "mlg") run.scale = kAutomaticScale;
+    if (!s.scale_given && backend != "mlg") run.options.input_scale = kAutomaticScale;
     MatcherSpec spec = s.spec;
     spec.backend = backend;
     if (backend == "sgbm") spec.model.clear();
@@ -329,7 +311,7 @@ int run(const StreamSettings& s) {
     auto matcher = create_matcher(spec);
     StereoStream stream(s.stream);
     // One untimed frame first: the first pass allocates and checks operators, as a node's warm-up does.
-    match_input_range(*matcher, frames.front().left, frames.front().right, run.options, run.scale);
+    match_frame(*matcher, frames.front().left, frames.front().right, run.options);
     std::cerr << "playing " << frames.size() << " frames through " << matcher->name() << "\n";
     Played played = play(*matcher, stream, frames, run);
     score_outputs(*matcher, frames, run, run.alone && backend != "sgbm", played.outputs);

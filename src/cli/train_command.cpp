@@ -31,7 +31,7 @@ using cli::UsageError;
 // The teacher the options name (loaded from the path they record), or none.
 MlgStereo teacher_of(const TrainerOptions& o) {
   if (o.teacher.empty()) return MlgStereo{nullptr};
-  auto teacher = load_model(o.teacher).model;
+  auto teacher = load_model(expand_home(o.teacher)).model;
   std::cout << "teacher " << o.teacher << " (" << teacher->config().name << "), " << o.teacher_iterations
             << " iterations, weight " << o.teacher_weight << "\n";
   return teacher;

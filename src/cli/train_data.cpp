@@ -1,6 +1,7 @@
 // `mlg_stereo train`'s data: the sample sources of its options, libtorch only without OpenCV.
 #include "train_data.hpp"
 
+#include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
 #include <vector>
@@ -16,8 +17,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// KIND:ROOT, or with `range` KIND:ROOT[@A..B] (as the sample sources split them), with ROOT made portable.
-std::string portable_spec(const std::string& spec, bool range) {
+// KIND:ROOT, or with `range` KIND:ROOT[@A..B] (as the sample sources split them), with `change` applied to ROOT.
+std::string map_spec_root(const std::string& spec, bool range, std::string (*change)(const std::string&)) {
   const auto colon = spec.find(':');
   if (colon == std::string::npos) return spec;  // malformed: the sample source says so
   auto end = spec.size();
@@ -25,7 +26,20 @@ std::string portable_spec(const std::string& spec, bool range) {
     const auto at = spec.rfind('@');
     if (at != std::string::npos && at > colon) end = at;
   }
-  return spec.substr(0, colon + 1) + portable_path(spec.substr(colon + 1, end - colon - 1)) + spec.substr(end);
+  return spec.substr(0, colon + 1) + change(spec.substr(colon + 1, end - colon - 1)) + spec.substr(end);
+}
+
+// The options' folders passed through `change`: texture folders, dataset and unlabelled roots, the teacher.
+void map_paths(TrainerOptions& o, std::string (*change)(const std::string&)) {
+  for (auto& folder : o.scene_textures) folder = change(folder);
+  for (auto& spec : o.datasets) spec = map_spec_root(spec, false, change);
+  for (auto& spec : o.unlabelled) spec = map_spec_root(spec, true, change);
+  if (!o.teacher.empty()) o.teacher = change(o.teacher);
+}
+
+bool inside(const fs::path& p, const fs::path& dir) {
+  const fs::path relative = p.lexically_relative(dir);
+  return !relative.empty() && *relative.begin() != "..";
 }
 
 }  // namespace
@@ -37,19 +51,29 @@ std::string portable_path(const std::string& path) {
   if (p.filename().empty() && p.has_parent_path() && p != p.root_path()) p = p.parent_path();  // "dir/" -> "dir"
   std::error_code ec;
   const fs::path cwd = fs::current_path(ec);
-  if (ec) return path;
-  const fs::path relative = p.lexically_relative(cwd);
-  return relative.empty() ? path : relative.string();
+  if (!ec && inside(p, cwd)) return p.lexically_relative(cwd).string();
+  const char* home = std::getenv("HOME");
+  if (home && *home && inside(p, fs::path(home).lexically_normal())) {
+    return "~/" + p.lexically_relative(fs::path(home).lexically_normal()).string();
+  }
+  return p.string();
 }
 
-void make_paths_portable(TrainerOptions& o) {
-  for (auto& folder : o.scene_textures) folder = portable_path(folder);
-  for (auto& spec : o.datasets) spec = portable_spec(spec, false);
-  for (auto& spec : o.unlabelled) spec = portable_spec(spec, true);
-  if (!o.teacher.empty()) o.teacher = portable_path(o.teacher);
+std::string expand_home(const std::string& path) {
+  const char* home = std::getenv("HOME");
+  if (path.rfind("~/", 0) != 0 || !home || !*home) return path;
+  return (fs::path(home) / path.substr(2)).string();
 }
 
-std::shared_ptr<const SampleSource> make_data(const TrainerOptions& o) {
+void make_paths_portable(TrainerOptions& o) { map_paths(o, portable_path); }
+
+TrainerOptions with_home_expanded(TrainerOptions o) {
+  map_paths(o, expand_home);
+  return o;
+}
+
+std::shared_ptr<const SampleSource> make_data(const TrainerOptions& recorded) {
+  const TrainerOptions o = with_home_expanded(recorded);
   SceneGeneratorOptions scene;
   scene.height = o.scene_height;
   scene.width = o.scene_width;
@@ -58,7 +82,16 @@ std::shared_ptr<const SampleSource> make_data(const TrainerOptions& o) {
   if (o.scene_realistic) scene = realistic_scene_options(scene);
   if (!o.scene_textures.empty()) {
 #ifdef MLG_STEREO_HAVE_OPENCV
-    scene.photos = std::make_shared<const TextureBank>(load_texture_bank(o.scene_textures));
+    TextureBank bank = load_texture_bank(o.scene_textures);
+    // The logs and the summary name each folder as the run records it ("~/..."), not as expanded here.
+    for (size_t i = 0; i < o.scene_textures.size(); ++i) {
+      const std::string& expanded = o.scene_textures[i];
+      for (auto at = bank.source.find(expanded); at != std::string::npos;
+           at = bank.source.find(expanded, at + recorded.scene_textures[i].size())) {
+        bank.source.replace(at, expanded.size(), recorded.scene_textures[i]);
+      }
+    }
+    scene.photos = std::make_shared<const TextureBank>(std::move(bank));
 #else
     throw std::runtime_error("--textures: this build has no OpenCV to read image files");
 #endif

@@ -14,12 +14,16 @@ namespace mlg_stereo::train_cli {
 // it they throw saying so).
 std::shared_ptr<const SampleSource> make_data(const TrainerOptions& o);
 
-// A folder as a run records it: a relative path is kept as given, an absolute one becomes relative to the
-// working folder (the repository root in docs/training.md's commands), so that checkpoints, model files and
-// summaries name no folder of the machine that trained them and a run resumes from the same working folder.
+// A folder as a run records it, never as a walk out of the working folder: a relative path is kept as given;
+// an absolute one inside the working folder (the repository root in docs/training.md's commands) becomes
+// relative to it, one inside the home folder "~/..." (expand_home reads it back), any other stays as given.
+// So checkpoints, model files and summaries name a folder that means the same on another machine.
 std::string portable_path(const std::string& path);
-// portable_path on the texture folders and on the ROOT of every --dataset KIND:ROOT and --unlabelled
-// KIND:ROOT[@A..B] of a new run's options.
+// "~/X" -> $HOME/X; other paths unchanged.
+std::string expand_home(const std::string& path);
+// portable_path on the texture folders, the ROOT of every --dataset KIND:ROOT and --unlabelled
+// KIND:ROOT[@A..B], and the teacher of a new run's options; with_home_expanded reads them back.
 void make_paths_portable(TrainerOptions& o);
+TrainerOptions with_home_expanded(TrainerOptions o);
 
 }  // namespace mlg_stereo::train_cli

@@ -16,7 +16,7 @@
 #include "mlg_stereo/io/pfm.hpp"
 #include "mlg_stereo/io/stereo_datasets.hpp"
 #include "mlg_stereo/matchers/learned_refinement.hpp"
-#include "mlg_stereo/matchers/scaled_matching.hpp"
+#include "mlg_stereo/matchers/frame_pipeline.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/training/refinement_trainer.hpp"
@@ -85,7 +85,7 @@ cv::Mat estimate_of(StereoMatcher& matcher, const StereoDatasetEntry& entry, con
   MatchOptions options;
   options.learned_refinement = false;
   options.max_disparity = evaluation_disparity_range(entry, pair.left.cols);
-  const auto match = match_input_range(matcher, pair.left, pair.right, options, kAutomaticScale);
+  const auto match = match_frame(matcher, pair.left, pair.right, options).match;  // input_scale auto
   if (match.scale < 1.0) {
     std::cerr << "warning: " << entry.left << ": matched at scale " << match.scale
               << " (range " << options.max_disparity << " px beyond the model's trained one): left out\n";

@@ -17,7 +17,25 @@ void check(const cv::Mat& grey_left, const cv::Mat& grey_right, const cv::Mat& d
   }
 }
 
+class LearnedRefinementStage : public DisparityStage {
+ public:
+  explicit LearnedRefinementStage(FullResolutionRefinement refinement) : refinement_(std::move(refinement)) {}
+  std::string name() const override { return kLearnedRefinementStage; }
+  bool enabled(const MatchOptions& options) const override { return options.learned_refinement; }
+  void apply(StageFrame& frame, const MatchOptions&) override {
+    frame.disparity = apply_learned_refinement(refinement_, frame.grey_left, frame.grey_right, frame.disparity);
+  }
+
+ private:
+  FullResolutionRefinement refinement_;
+};
+
 }  // namespace
+
+std::shared_ptr<DisparityStage> learned_refinement_stage(FullResolutionRefinement refinement) {
+  if (!refinement) return nullptr;
+  return std::make_shared<LearnedRefinementStage>(std::move(refinement));
+}
 
 torch::Tensor unit_grey_tensor(const cv::Mat& grey) {
   cv::Mat f;

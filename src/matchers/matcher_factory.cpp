@@ -22,6 +22,11 @@ std::string matcher_backends_text() {
 }
 
 std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec) {
+  try {
+    sgbm_preset(spec.sgbm_preset);  // every backend may run SGBM (itself or for the fusion): fail at start
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(std::string("sgbm_preset: ") + e.what());
+  }
   if (spec.backend == "mlg") return create_mlg_matcher(spec);
   if (spec.backend == "sgbm") return create_sgbm_matcher(spec);
   if (spec.backend == "torchscript") return create_torchscript_matcher(spec);

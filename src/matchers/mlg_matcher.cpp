@@ -14,12 +14,10 @@
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/io/image_io.hpp"
-#include "mlg_stereo/matchers/guided_refinement.hpp"
 #include "mlg_stereo/matchers/learned_refinement.hpp"
-#include "mlg_stereo/matchers/sgbm_fusion.hpp"
-#include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/ops/channels_last.hpp"
+#include "mlg_stereo/network/ops/operator_check.hpp"
 #include "mlg_stereo/network/stage_timer.hpp"
 
 namespace mlg_stereo {
@@ -64,24 +62,19 @@ torch::Tensor to_initial_tensor(const cv::Mat& initial, const cv::Size& size, co
 class MlgMatcher : public StereoMatcher {
  public:
   MlgMatcher(MlgStereo model, torch::Device device, torch::ScalarType dtype, std::string label,
-             int trained_max_disparity, FullResolutionRefinement refinement = nullptr)
+             int trained_max_disparity, FullResolutionRefinement refinement, const std::string& sgbm_preset)
       : model_(std::move(model)), refinement_(std::move(refinement)), device_(device),
         dtype_(storage_dtype(dtype, device)), autocast_(uses_cpu_autocast(dtype, device)), label_(std::move(label)),
-        trained_max_disparity_(trained_max_disparity) {
-    model_->to(device_, dtype_);
-    model_->eval();
-    if (device_.is_cpu()) convolutions_to_channels_last(*model_);  // oneDNN without reorders
-    if (refinement_) {  // features and residual fp32; the convolutions bf16 where the network's features are
-      refinement_->to(device_, autocast_ ? torch::kBFloat16 : torch::kFloat32);
-      refinement_->eval();
-      if (device_.is_cpu()) convolutions_to_channels_last(*refinement_);
-    }
+        trained_max_disparity_(trained_max_disparity), stages_(standard_stages(learned_refinement_stage(refinement_), sgbm_preset)) {
+    prepare_for_inference(model_, refinement_, device_, dtype);
   }
 
   std::string name() const override { return "mlg (" + label_ + ")"; }
   int trained_max_disparity() const override { return trained_max_disparity_; }
   int minimum_side() const override { return 64; }
-  bool has_learned_refinement() const override { return static_cast<bool>(refinement_); }
+  const DisparityStages& stages() const override { return stages_; }
+  std::string runtime_report() const override { return operator_report().summary(); }
+  bool runtime_all_right() const override { return operator_report().all_right(); }
 
   MatchResult match(const cv::Mat& left, const cv::Mat& right, const MatchOptions& options) override {
     if (left.empty() || right.empty()) throw std::invalid_argument("mlg: empty input image");
@@ -125,6 +118,7 @@ class MlgMatcher : public StereoMatcher {
     timer.mark("upload");
     settings.bf16_features = autocast_;
     auto out = model_->forward(l, r, settings, &timer);
+    timer.mark("upsampling");  // the network's last stage, to the matched images' size
     auto disp = out.disparity.to(torch::kCPU, torch::kFloat32).contiguous();  // 1 x 1 x H x W
     auto conf = out.confidence.to(torch::kCPU, torch::kFloat32).contiguous();
     timer.mark("download");
@@ -132,25 +126,6 @@ class MlgMatcher : public StereoMatcher {
     MatchResult result;
     result.disparity = cv::Mat(left.rows, left.cols, CV_32FC1);
     std::memcpy(result.disparity.data, disp.data_ptr<float>(), sizeof(float) * disp.numel());
-    const cv::Mat grey_left = to_grey8(left), grey_right = to_grey8(right);
-    if (options.refinement_radius > 0) {
-      GuidedRefinementOptions refine;
-      refine.radius = options.refinement_radius;
-      result.disparity = refine_in_band(grey_left, grey_right, result.disparity, refine).disparity;
-      timer.mark("refine");
-    }
-    // After the refinement: chosen on the selection set over fusing first (which lets the band follow SGBM's
-    // outliers) and fusing on both sides (docs/training.md, "SGBM fusion").
-    if (options.sgbm_fusion) {
-      const auto sgbm = sgbm_disparity(grey_left, grey_right, options);
-      timer.mark("sgbm");
-      result.disparity = fuse_with_sgbm(grey_left, grey_right, result.disparity, sgbm).disparity;
-      timer.mark("sgbm fusion");
-    }
-    if (options.learned_refinement && refinement_) {
-      result.disparity = apply_learned_refinement(refinement_, grey_left, grey_right, result.disparity);
-      timer.mark("learned refinement");
-    }
     result.confidence = cv::Mat(left.rows, left.cols, CV_32FC1);
     std::memcpy(result.confidence.data, conf.data_ptr<float>(), sizeof(float) * conf.numel());
     result.max_disparity_used = static_cast<int>(out.max_disparity_used);
@@ -162,19 +137,6 @@ class MlgMatcher : public StereoMatcher {
   }
 
  private:
-  // SGBM on the same grey images and range, for the fusion: made on first use, kept for the next frames.
-  cv::Mat sgbm_disparity(const cv::Mat& grey_left, const cv::Mat& grey_right, const MatchOptions& options) {
-    if (!sgbm_) {
-      MatcherSpec spec;
-      spec.backend = "sgbm";
-      sgbm_ = create_sgbm_matcher(spec);
-    }
-    MatchOptions sgbm_options;
-    sgbm_options.max_disparity = options.max_disparity;
-    return sgbm_->match(grey_left, grey_right, sgbm_options).disparity;
-  }
-
-  std::unique_ptr<StereoMatcher> sgbm_;
   MlgStereo model_;
   FullResolutionRefinement refinement_;  // null when the model file has none
   torch::Device device_;
@@ -182,6 +144,7 @@ class MlgMatcher : public StereoMatcher {
   bool autocast_;            // bf16 on the CPU: fp32 weights, the feature network under bf16 autocast
   std::string label_;
   int trained_max_disparity_ = 0;
+  DisparityStages stages_;
 };
 
 // The model file's trained range: its trained_max_disparity, or for files written before that key existed the
@@ -208,18 +171,18 @@ std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
   if (!spec.model.empty()) {
     auto loaded = load_model(spec.model);
     return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model, trained_range(loaded),
-                                        loaded.refinement);
+                                        loaded.refinement, spec.sgbm_preset);
   }
   if (spec.config.empty()) {
     const auto shipped = require_default_model();
     auto loaded = load_model(shipped);
     return std::make_unique<MlgMatcher>(loaded.model, device, dtype, shipped, trained_range(loaded),
-                                        loaded.refinement);
+                                        loaded.refinement, spec.sgbm_preset);
   }
   std::cerr << "warning: mlg backend runs configuration '" << spec.config
             << "' with RANDOM weights: the output is not depth (plumbing and speed checks only)\n";
   return std::make_unique<MlgMatcher>(create_model(load_builtin_config(spec.config)), device, dtype,
-                                      spec.config + ", random weights", 0);
+                                      spec.config + ", random weights", 0, nullptr, spec.sgbm_preset);
 }
 
 }  // namespace mlg_stereo

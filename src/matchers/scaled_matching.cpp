@@ -6,6 +6,9 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/matchers/disparity_stages.hpp"
+
 namespace mlg_stereo {
 namespace {
 
@@ -22,16 +25,9 @@ cv::Mat resized(const cv::Mat& image, const cv::Size& size, int interpolation) {
   return out;
 }
 
-// Nearest neighbour: keeps NaN holes as they are and never blends foreground with background across a depth
-// edge (linear interpolation would create flying pixels there).
-cv::Mat disparity_at_input(const cv::Mat& disparity, const cv::Size& input, double scale_back) {
-  cv::Mat out = resized(disparity, input, cv::INTER_NEAREST).clone();
-  if (scale_back != 1.0) out *= scale_back;  // NaN stays NaN
-  return out;
-}
-
-cv::Mat confidence_at_input(const cv::Mat& confidence, const cv::Size& input) {
-  cv::Mat out = resized(confidence, input, cv::INTER_NEAREST).clone();
+// After the stages: in [0, 1], no NaN.
+cv::Mat clamped_confidence(const cv::Mat& confidence) {
+  cv::Mat out = confidence.clone();
   cv::patchNaNs(out, 0.0);
   cv::min(cv::max(out, 0.0), 1.0, out);
   return out;
@@ -89,18 +85,29 @@ ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv
   MatchResult match = matcher.match(left_small, right_small, matched);
   const double match_ms = ms_since(start);
 
+  start = Clock::now();
+  StageFrame frame;
+  frame.grey_left = to_grey8(left_small);
+  frame.grey_right = to_grey8(right_small);
+  frame.disparity = match.disparity;
+  frame.confidence = match.confidence;
+  frame.max_disparity = matched.max_disparity;
+  frame.input_left = left;
+  frame.input_right = right;
+  out.result.stage_ms["resize"] = resize_ms + ms_since(start);
+  out.result.stage_ms["match"] = match_ms;
+  for (const auto& [stage, ms] : match.stage_ms) out.result.stage_ms["match/" + stage] = ms;
+  run_stages(matcher.stages(), frame, matched, &out.result.stage_ms);
+
   out.scale_back = static_cast<double>(left.cols) / size.width;
   out.max_disparity_used = match.max_disparity_used * out.scale_back;
-  out.result.disparity = disparity_at_input(match.disparity, left.size(), out.scale_back);
-  if (!match.confidence.empty()) out.result.confidence = confidence_at_input(match.confidence, left.size());
+  out.result.disparity = frame.disparity;
+  if (!frame.confidence.empty()) out.result.confidence = clamped_confidence(frame.confidence);
   out.result.max_disparity_used = static_cast<int>(std::lround(out.max_disparity_used));
   out.scale = std::min(std::max(scale, 1e-3), 1.0);
   out.result.iterations_used = match.iterations_used;
   out.result.warm_started = match.warm_started;
   out.result.last_update_px = match.last_update_px < 0 ? match.last_update_px : match.last_update_px * out.scale_back;
-  out.result.stage_ms["resize"] = resize_ms;
-  out.result.stage_ms["match"] = match_ms;
-  for (const auto& [stage, ms] : match.stage_ms) out.result.stage_ms["match/" + stage] = ms;
   return out;
 }
 

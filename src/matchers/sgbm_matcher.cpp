@@ -17,9 +17,9 @@ double ms_since(std::chrono::steady_clock::time_point start) {
 
 class SgbmMatcher final : public StereoMatcher {
  public:
-  explicit SgbmMatcher(const SgbmParameters& params) : params_(params) {}
+  SgbmMatcher(const SgbmParameters& params, std::string preset) : params_(params), preset_(std::move(preset)) {}
 
-  std::string name() const override { return "sgbm"; }
+  std::string name() const override { return preset_ == kDefaultSgbmPreset ? "sgbm" : "sgbm (" + preset_ + " preset)"; }
 
   MatchResult match(const cv::Mat& left, const cv::Mat& right, const MatchOptions& options) override {
     if (left.empty() || right.empty()) throw std::invalid_argument("sgbm: empty input image");
@@ -49,7 +49,9 @@ class SgbmMatcher final : public StereoMatcher {
     const SgbmParameters& p = params_;
     return cv::StereoSGBM::create(p.min_disparity, range, p.block_size, p.p1, p.p2, p.disp12_max_diff,
                                   p.prefilter_cap, p.uniqueness_ratio, p.speckle_window_size, p.speckle_range,
-                                  p.full_dp ? cv::StereoSGBM::MODE_HH : cv::StereoSGBM::MODE_SGBM);
+                                  p.full_dp     ? cv::StereoSGBM::MODE_HH
+                                  : p.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY
+                                                : cv::StereoSGBM::MODE_SGBM);
   }
 
   // CV_16S with 4 fractional bits -> float pixels; OpenCV marks invalid pixels with (min_disparity - 1) * 16.
@@ -67,18 +69,49 @@ class SgbmMatcher final : public StereoMatcher {
   }
 
   SgbmParameters params_;
+  std::string preset_;
 };
 
 }  // namespace
 
-std::unique_ptr<StereoMatcher> create_sgbm_matcher(const MatcherSpec& spec, const SgbmParameters& params) {
+const std::vector<std::string>& sgbm_preset_names() {
+  static const std::vector<std::string> names{"stereo_image_proc", "opencv"};
+  return names;
+}
+
+std::string sgbm_preset_names_text() {
+  std::string text;
+  for (const auto& n : sgbm_preset_names()) text += (text.empty() ? "" : " | ") + n;
+  return text;
+}
+
+SgbmParameters sgbm_preset(const std::string& name) {
+  SgbmParameters p;
+  if (name == "stereo_image_proc") return p;
+  if (name == "opencv") {
+    p.block_size = 5;
+    p.p1 = 8 * p.block_size * p.block_size;
+    p.p2 = 32 * p.block_size * p.block_size;
+    p.three_way = true;
+    p.uniqueness_ratio = 10;
+    p.speckle_window_size = 100;
+    p.speckle_range = 2;
+    p.disp12_max_diff = 1;
+    p.prefilter_cap = 63;
+    return p;
+  }
+  throw std::invalid_argument("unknown SGBM preset '" + name + "' (allowed: " + sgbm_preset_names_text() + ")");
+}
+
+std::unique_ptr<StereoMatcher> create_sgbm_matcher(const MatcherSpec& spec) {
   if (spec.device != "cpu") {
     throw std::runtime_error("sgbm backend runs on the CPU only; device '" + spec.device + "' is not supported");
   }
-  if (params.block_size < 1 || params.block_size % 2 == 0) {
-    throw std::runtime_error("sgbm: block_size must be odd and positive, got " + std::to_string(params.block_size));
+  try {
+    return std::make_unique<SgbmMatcher>(sgbm_preset(spec.sgbm_preset), spec.sgbm_preset);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(std::string("sgbm: ") + e.what());
   }
-  return std::make_unique<SgbmMatcher>(params);
 }
 
 }  // namespace mlg_stereo

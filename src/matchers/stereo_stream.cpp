@@ -17,11 +17,10 @@ std::string format(const char* pattern, double value) {
   return text;
 }
 
-// Every setting that changes what the matcher computes: the previous result is no start under others.
+// Every setting that changes what the matcher computes (the whole table): the previous result is no start
+// under others.
 std::string settings_key(const MatchOptions& options, double scale) {
-  return std::to_string(options.max_disparity) + " " + std::to_string(options.iterations) + " " +
-         std::to_string(options.refinement_radius) + " " + std::to_string(options.sgbm_fusion) + " " + std::to_string(options.learned_refinement) + " " +
-         format("%.6f", scale);
+  return describe_settings(options) + format(" scale=%.6f", scale);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <torch/script.h>
 #include <torch/torch.h>
 
+#include "mlg_stereo/matchers/disparity_stages.hpp"
 #include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/io/image_io.hpp"
@@ -39,10 +40,13 @@ torch::Tensor to_tensor(const cv::Mat& image) {
 
 class TorchScriptMatcher final : public StereoMatcher {
  public:
-  TorchScriptMatcher(torch::jit::Module module, torch::Device device, torch::Dtype dtype, std::string path)
-      : module_(std::move(module)), device_(device), dtype_(dtype), path_(std::move(path)) {}
+  TorchScriptMatcher(torch::jit::Module module, torch::Device device, torch::Dtype dtype, std::string path,
+                     const std::string& sgbm_preset)
+      : module_(std::move(module)), device_(device), dtype_(dtype), path_(std::move(path)),
+        stages_(standard_stages(nullptr, sgbm_preset)) {}
 
   std::string name() const override { return "torchscript"; }
+  const DisparityStages& stages() const override { return stages_; }
 
   MatchResult match(const cv::Mat& left, const cv::Mat& right, const MatchOptions&) override {
     if (left.empty() || right.empty()) throw std::invalid_argument("torchscript: empty input image");
@@ -100,6 +104,7 @@ class TorchScriptMatcher final : public StereoMatcher {
   torch::Device device_;
   torch::Dtype dtype_;
   std::string path_;
+  DisparityStages stages_;
 };
 
 torch::jit::Module load_module(const std::string& path, const torch::Device& device, torch::Dtype dtype) {
@@ -131,7 +136,7 @@ std::unique_ptr<StereoMatcher> create_torchscript_matcher(const MatcherSpec& spe
                                                                            : parse_precision(spec.precision, device);
   configure_cpu_runtime(spec.num_threads);
   torch::jit::Module module = load_module(spec.model, device, dtype);
-  return std::make_unique<TorchScriptMatcher>(std::move(module), device, dtype, spec.model);
+  return std::make_unique<TorchScriptMatcher>(std::move(module), device, dtype, spec.model, spec.sgbm_preset);
 }
 
 }  // namespace mlg_stereo

@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "mlg_stereo/common/cpu_autocast.hpp"
+#include "mlg_stereo/network/ops/channels_last.hpp"
 #include "mlg_stereo/weights/dinov2_import.hpp"
 #include "mlg_stereo/weights/safetensors.hpp"
 #include "mlg_stereo/weights/state_dict.hpp"
@@ -113,6 +115,18 @@ std::map<std::string, int64_t> parameter_breakdown(MlgStereo& model) {
     counts["total"] += item.value().numel();
   }
   return counts;
+}
+
+void prepare_for_inference(MlgStereo& model, FullResolutionRefinement refinement, const torch::Device& device,
+                           torch::ScalarType precision) {
+  model->to(device, storage_dtype(precision, device));
+  model->eval();
+  if (device.is_cpu()) convolutions_to_channels_last(*model);
+  if (!refinement) return;
+  // Features and residual fp32; the convolutions bf16 where the network's features are.
+  refinement->to(device, uses_cpu_autocast(precision, device) ? torch::kBFloat16 : torch::kFloat32);
+  refinement->eval();
+  if (device.is_cpu()) convolutions_to_channels_last(*refinement);
 }
 
 }  // namespace mlg_stereo

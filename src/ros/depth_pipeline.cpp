@@ -3,7 +3,7 @@
 #include <chrono>
 #include <limits>
 
-#include "mlg_stereo/matchers/scaled_matching.hpp"
+#include "mlg_stereo/matchers/frame_pipeline.hpp"
 
 namespace mlg_stereo {
 namespace ros1 {
@@ -35,28 +35,14 @@ DepthProducts compute_depth_products(StereoMatcher& matcher, const cv::Mat& left
                                      const OutputDemand& demand, bool rep117_depth, double match_budget_ms,
                                      const StreamContext& stream) {
   DepthProducts out;
-  MatchOptions options;
-  options.iterations = settings.iterations;
-  options.refinement_radius = settings.refinement_radius;
-  options.sgbm_fusion = settings.sgbm_fusion;
-  options.learned_refinement = settings.learned_refinement;
-  options.max_disparity = settings.max_disparity;
+  MatchOptions options(settings.match());
   options.time_budget_ms = match_budget_ms;
-  ScaledMatch match;
+  StreamStep step = match_frame(matcher, left, right, options, stream);
   if (stream.stream) {
-    StreamOptions o = stream.stream->options();
-    o.warm_start = settings.warm_start;
-    o.convergence_px = settings.convergence_px;
-    stream.stream->set_options(o);
-    StreamStep step = stream.stream->match(matcher, left, right, stream.stamp_s, stream.calibration, options,
-                                           settings.input_scale);
     out.warm_start = step.warm;
     out.cold_reason = step.cold_reason;
-    match = std::move(step.match);
-  } else {
-    options.convergence_px = settings.convergence_px;
-    match = match_input_range(matcher, left, right, options, settings.input_scale);
   }
+  ScaledMatch match = std::move(step.match);
   out.scale = match.scale;
   out.automatic_scale = match.automatic;
   out.stage_ms = match.result.stage_ms;

@@ -25,26 +25,22 @@ std::string fixed(double v, int digits = 2) {
   return s.str();
 }
 
+// Every table setting under its parameter name, then what the frame made of them.
 void add_settings(diagnostic_updater::DiagnosticStatusWrapper& st, const FrameReport& f) {
-  const FrameSettings& s = f.settings;
-  st.add("iterations", s.iterations);
-  st.add("refinement radius (matched px)", s.refinement_radius);
-  st.add("sgbm_fusion", s.sgbm_fusion ? std::string("on") : std::string("off"));
-  st.add("learned_refinement", s.learned_refinement ? std::string("on") : std::string("off"));
+  for (const auto* table : {&match_setting_table(), &output_setting_table()}) {
+    for (const SettingInfo& row : *table) {
+      const double v = setting_value(f.settings, row.name);
+      const std::string& key = row.name;  // as the parameter is named (units: the .cfg, docs/ros.md)
+      // 0 switches these off or to automatic.
+      const bool zero_word = v == 0.0 && (row.name == "input_scale" || row.name == "convergence_px" ||
+                                          row.name == "max_latency_ms" || row.name == "points_max_rate");
+      st.add(key, zero_word ? std::string(row.name == "input_scale" ? "auto" : "off") : format_setting(row, v));
+    }
+  }
   st.add("iterations used by backend", f.iterations_used);
-  st.add("warm_start", s.warm_start ? std::string("on") : std::string("off"));
-  st.add("convergence_px", s.convergence_px > 0.0 ? fixed(s.convergence_px, 3) : std::string("off"));
   st.add("last frame started", f.warm_start ? std::string("warm (previous frame's result)") : "cold: " + f.cold_reason);
-  st.add("max_disparity", s.max_disparity);
   st.add("max_disparity used (input px)", fixed(f.max_disparity_used, 1));
-  st.add("input_scale", s.input_scale == 0.0 ? std::string("auto") : fixed(s.input_scale, 3));
   st.add("matching scale used", fixed(f.scale, 3) + (f.automatic_scale ? " (auto: fits the trained range)" : ""));
-  st.add("min_depth", fixed(s.min_depth, 3));
-  st.add("max_depth", fixed(s.max_depth, 3));
-  st.add("confidence_threshold", fixed(s.confidence_threshold, 3));
-  st.add("point_cloud_decimation", s.point_cloud_decimation);
-  st.add("points_max_rate", fixed(s.points_max_rate, 2));
-  st.add("max_latency_ms", s.max_latency_ms > 0.0 ? fixed(s.max_latency_ms, 1) : std::string("off"));
   st.add("latency (ms, arrival to publication)", fixed(f.latency_ms, 1));
 }
 

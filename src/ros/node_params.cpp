@@ -13,6 +13,7 @@ std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
   nh.param<std::string>("device", m.device, "cpu");
   nh.param<std::string>("precision", m.precision, "auto");
   nh.param("num_threads", m.num_threads, 0);
+  nh.param<std::string>("sgbm_preset", m.sgbm_preset, m.sgbm_preset);  // checked by create_matcher
   nh.param("queue_size", p->queue_size, 5);
   nh.param("approximate_sync", p->approximate_sync, false);
   nh.param("approximate_sync_max_interval", p->approximate_sync_max_interval, 0.0);
@@ -20,8 +21,8 @@ std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
   nh.param<std::string>("depth_encoding", p->depth_encoding, "32FC1");
   nh.param("depth_rep117", p->depth_rep117, true);
   nh.param("sync_warning_timeout", p->sync_warning_timeout, 5.0);
-  nh.param("warmup_width", p->warmup_width, 320);
-  nh.param("warmup_height", p->warmup_height, 256);
+  nh.param("warmup_width", p->warmup_width, 640);
+  nh.param("warmup_height", p->warmup_height, 480);
 
   const auto& backends = matcher_backends();
   if (std::find(backends.begin(), backends.end(), m.backend) == backends.end()) {

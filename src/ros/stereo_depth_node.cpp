@@ -1,13 +1,15 @@
 #include "mlg_stereo/ros/stereo_depth_node.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
+#include <map>
 
-
+#include <dynamic_reconfigure/Config.h>
 #include <ros/console.h>
 
-#include "mlg_stereo/network/ops/operator_check.hpp"
+#include "mlg_stereo/matchers/frame_pipeline.hpp"
 #include "mlg_stereo/ros/message_conversion.hpp"
 
 namespace mlg_stereo {
@@ -20,40 +22,24 @@ double ms_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
+// The .cfg's values by the table's names (a unit test checks that the two name the same settings).
 FrameSettings from_config(const StereoDepthConfig& c) {
+  dynamic_reconfigure::Config message;
+  c.__toMessage__(message);
   FrameSettings s;
-  s.iterations = c.iterations;
-  s.refinement_radius = c.refinement_radius;
-  s.sgbm_fusion = c.sgbm_fusion;
-  s.learned_refinement = c.learned_refinement;
-  s.max_disparity = c.max_disparity;
-  s.input_scale = c.input_scale;
-  s.min_depth = c.min_depth;
-  s.max_depth = c.max_depth;
-  s.confidence_threshold = c.confidence_threshold;
-  s.point_cloud_decimation = c.point_cloud_decimation;
-  s.points_max_rate = c.points_max_rate;
-  s.max_latency_ms = c.max_latency_ms;
-  s.warm_start = c.warm_start;
-  s.convergence_px = c.convergence_px;
+  for (const auto& p : message.ints) set_setting(s, p.name, p.value);
+  for (const auto& p : message.doubles) set_setting(s, p.name, p.value);
+  for (const auto& p : message.bools) set_setting(s, p.name, p.value ? 1.0 : 0.0);
   return s;
 }
 
 void to_config(const FrameSettings& s, StereoDepthConfig* c) {
-  c->iterations = s.iterations;
-  c->refinement_radius = s.refinement_radius;
-  c->sgbm_fusion = s.sgbm_fusion;
-  c->learned_refinement = s.learned_refinement;
-  c->max_disparity = s.max_disparity;
-  c->input_scale = s.input_scale;
-  c->min_depth = s.min_depth;
-  c->max_depth = s.max_depth;
-  c->confidence_threshold = s.confidence_threshold;
-  c->point_cloud_decimation = s.point_cloud_decimation;
-  c->points_max_rate = s.points_max_rate;
-  c->max_latency_ms = s.max_latency_ms;
-  c->warm_start = s.warm_start;
-  c->convergence_px = s.convergence_px;
+  dynamic_reconfigure::Config message;
+  c->__toMessage__(message);
+  for (auto& p : message.ints) p.value = static_cast<int>(setting_value(s, p.name));
+  for (auto& p : message.doubles) p.value = setting_value(s, p.name);
+  for (auto& p : message.bools) p.value = setting_value(s, p.name) != 0.0;
+  c->__fromMessage__(message);
 }
 
 // A textured dummy pair: enough structure that every backend runs its full path once.
@@ -115,12 +101,15 @@ bool StereoDepthNode::start() {
 
   worker_ = std::make_unique<InferenceWorker>([this](const StereoFrame& f) { process(f); });
   diagnostics_->set_dropped_source([this] { return worker_->dropped(); });
-  diagnostics_->set_static_settings({{"queue_size", std::to_string(params_.queue_size)},
-                                     {"sync", params_.approximate_sync ? "approximate" : "exact"},
-                                     {"image_transport", params_.image_transport},
-                                     {"depth_encoding", params_.depth_encoding},
-                                     {"depth_rep117", params_.depth_rep117 ? "true" : "false"},
-                                     {"libtorch operators", operator_report().summary()}});
+  std::map<std::string, std::string> static_settings{
+      {"queue_size", std::to_string(params_.queue_size)},
+      {"sync", params_.approximate_sync ? "approximate" : "exact"},
+      {"image_transport", params_.image_transport},
+      {"depth_encoding", params_.depth_encoding},
+      {"depth_rep117", params_.depth_rep117 ? "true" : "false"}};
+  const std::string runtime = matcher_->runtime_report();
+  if (!runtime.empty()) static_settings["libtorch operators"] = runtime;
+  diagnostics_->set_static_settings(static_settings);
   sync_monitor_ = std::make_unique<SyncMonitor>(InputSubscriber::monitor_order(resolve_input_topics(nh_)),
                                                 params_.sync_warning_timeout);
   {
@@ -166,25 +155,23 @@ bool StereoDepthNode::load_matcher() {
       ModelInfo{spec.backend, spec.model, spec.config, spec.device, spec.precision, matcher_->name(), warmup_ms});
   ROS_INFO("%s: ready: backend %s (%s), device %s, model %s, warm-up %.1f ms", name_.c_str(), spec.backend.c_str(),
            matcher_->name().c_str(), spec.device.c_str(), model.c_str(), warmup_ms);
-  const auto operators = operator_report();  // checked by the warm-up's first network call, or here
-  if (!operators.all_right()) {
-    ROS_WARN("%s: libtorch operators on this CPU: %s", name_.c_str(), operators.summary().c_str());
+  if (!matcher_->runtime_all_right()) {  // checked by the warm-up's first network call, or here
+    ROS_WARN("%s: on this CPU: %s", name_.c_str(), matcher_->runtime_report().c_str());
   }
   return true;
 }
 
+// Through the frame's own path at the live frames' settings (scale, stages) and the configured size, so that
+// the first real frame finds the allocator pools and caches of its shapes.
 double StereoDepthNode::warm_up() {
+  const MatchOptions options(settings_snapshot().match());
+  // Never below what the backend takes at the configured scale (the warm-up is not the user's frame).
+  const double scale = options.input_scale > 0.0 ? options.input_scale : 1.0;
+  const int floor = static_cast<int>(std::ceil(matcher_->minimum_side() / scale));
   cv::Mat left, right;
-  make_warmup_pair(params_.warmup_width, params_.warmup_height, &left, &right);
-  const FrameSettings s = settings_snapshot();
-  MatchOptions options;
-  options.iterations = s.iterations;
-  options.refinement_radius = s.refinement_radius;
-  options.sgbm_fusion = s.sgbm_fusion;
-  options.learned_refinement = s.learned_refinement;
-  options.max_disparity = s.max_disparity;
+  make_warmup_pair(std::max(params_.warmup_width, floor), std::max(params_.warmup_height, floor), &left, &right);
   const auto start = Clock::now();
-  matcher_->match(left, right, options);
+  match_frame(*matcher_, left, right, options);
   return ms_between(start, Clock::now());
 }
 

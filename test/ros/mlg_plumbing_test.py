@@ -87,7 +87,7 @@ class MlgPlumbing(unittest.TestCase):
         client.update_configuration({'iterations': 12, 'max_latency_ms': 1.0})
         pair, disp = u.publish_until(inputs, make, outs['disparity'], timeout=120, period=5.0)
         self.assertIsNotNone(disp)
-        v = self.diag.wait_for(lambda v, m: v.get('iterations') == '12' and v.get('max_latency_ms') == '1.0', 10)
+        v = self.diag.wait_for(lambda v, m: v.get('iterations') == '12' and v.get('max_latency_ms') == '1', 10)
         self.assertIsNotNone(v, self.diag.values())
         self.assertEqual(v['iterations used by backend'], '1', v)
         self.assertGreater(int(v['latency budget misses']), 0, v)

@@ -8,16 +8,19 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <set>
 #include <limits>
 #include <thread>
 #include <vector>
 
+#include <boost/any.hpp>
 #include <boost/make_shared.hpp>
 #include <sensor_msgs/point_cloud2_iterator.h>
 
 #include "mlg_stereo/StereoDepthConfig.h"
 #include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
+#include "mlg_stereo/matchers/stereo_stream.hpp"
 #include "mlg_stereo/ros/camera_validation.hpp"
 #include "mlg_stereo/ros/depth_pipeline.hpp"
 #include "mlg_stereo/ros/frame_settings.hpp"
@@ -242,51 +245,49 @@ TEST(FrameSettings, RangeInInputPixelsIsKeptAndOutOfRangeValuesReported) {
   EXPECT_EQ(notes.size(), 1u);
 }
 
-// The .cfg cannot include C++: its ranges are checked against the core's here.
-TEST(FrameSettings, CfgRangesAreTheCoreRanges) {
-  using namespace mlg_stereo::ranges;
-  const auto lo = mlg_stereo::StereoDepthConfig::__getMin__(), hi = mlg_stereo::StereoDepthConfig::__getMax__();
-  EXPECT_EQ(lo.iterations, kMinIterations);
-  EXPECT_EQ(hi.iterations, kMaxIterations);
-  EXPECT_EQ(lo.refinement_radius, 0);
-  EXPECT_EQ(hi.refinement_radius, kMaxRefinementRadius);
-  EXPECT_EQ(mlg_stereo::StereoDepthConfig::__getDefault__().refinement_radius, kDefaultRefinementRadius);
-  // The switches' defaults are the core's (MatchOptions) and the frame settings'.
-  EXPECT_EQ(mlg_stereo::StereoDepthConfig::__getDefault__().learned_refinement, mlg_stereo::MatchOptions().learned_refinement);
-  EXPECT_EQ(ms::FrameSettings().learned_refinement, mlg_stereo::MatchOptions().learned_refinement);
-  EXPECT_EQ(mlg_stereo::StereoDepthConfig::__getDefault__().sgbm_fusion, mlg_stereo::MatchOptions().sgbm_fusion);
-  EXPECT_EQ(lo.max_disparity, kMinDisparityRange);
-  EXPECT_EQ(hi.max_disparity, kMaxDisparityRange);
-  EXPECT_EQ(lo.input_scale, 0.0);  // 0 = auto; explicit values are clamped to [kMinScale, kMaxScale]
-  EXPECT_EQ(hi.input_scale, kMaxScale);
-  EXPECT_EQ(hi.min_depth, kMaxMinDepth);
-  EXPECT_EQ(lo.max_depth, kMinMaxDepth);
-  EXPECT_EQ(hi.max_depth, kMaxMaxDepth);
-  EXPECT_EQ(hi.point_cloud_decimation, kMaxPointCloudDecimation);
-  EXPECT_EQ(hi.points_max_rate, kMaxPointsRate);
-  EXPECT_EQ(hi.max_latency_ms, kMaxLatencyMs);
-  EXPECT_EQ(lo.convergence_px, 0.0);
-  EXPECT_EQ(hi.convergence_px, kMaxConvergencePx);
+// The .cfg cannot include C++: the generated config is checked against the settings table here, both ways,
+// so that a setting added to one and not the other fails.
+TEST(FrameSettings, CfgAndTableHoldTheSameSettingsTypesDefaultsAndRanges) {
+  using Config = mlg_stereo::StereoDepthConfig;
+  const Config d = Config::__getDefault__(), lo = Config::__getMin__(), hi = Config::__getMax__();
+  const auto number = [](const boost::any& v, const std::string& type) {
+    if (type == "int") return static_cast<double>(boost::any_cast<int>(v));
+    if (type == "bool") return boost::any_cast<bool>(v) ? 1.0 : 0.0;
+    return boost::any_cast<double>(v);
+  };
+  std::set<std::string> in_cfg;
+  for (const auto& p : Config::__getParamDescriptions__()) {
+    in_cfg.insert(p->name);
+    const mlg_stereo::SettingInfo* row = mlg_stereo::find_setting(p->name);
+    ASSERT_NE(row, nullptr) << p->name << " is in cfg/StereoDepth.cfg but not in the settings table";
+    const char* type = row->type == mlg_stereo::SettingType::Int ? "int"
+                       : row->type == mlg_stereo::SettingType::Bool ? "bool" : "double";
+    EXPECT_EQ(p->type, type) << p->name;
+    boost::any value;
+    p->getValue(d, value);
+    EXPECT_DOUBLE_EQ(number(value, p->type), row->node_default) << p->name << ": default";
+    if (p->type == "bool") continue;
+    p->getValue(lo, value);
+    EXPECT_DOUBLE_EQ(number(value, p->type), row->min) << p->name << ": min";
+    p->getValue(hi, value);
+    EXPECT_DOUBLE_EQ(number(value, p->type), row->max) << p->name << ": max";
+  }
+  for (const auto* table : {&mlg_stereo::match_setting_table(), &mlg_stereo::output_setting_table()}) {
+    for (const auto& row : *table) EXPECT_TRUE(in_cfg.count(row.name)) << row.name << " is missing from the .cfg";
+  }
+  // The node starts from the table's node column, and the command line from its own.
+  const ms::FrameSettings s;
+  for (const auto* table : {&mlg_stereo::match_setting_table(), &mlg_stereo::output_setting_table()}) {
+    for (const auto& row : *table) EXPECT_DOUBLE_EQ(ms::setting_value(s, row.name), row.node_default) << row.name;
+  }
+  EXPECT_EQ(mlg_stereo::MatchOptions().iterations, 32);
+  EXPECT_EQ(s.iterations, 5);
 }
 
-// A live camera's defaults have one definition (matchers/stereo_stream.hpp live_camera), which the .cfg,
-// FrameSettings and the launch file repeat; `mlg_stereo stream` plays sequences with the same.
-TEST(FrameSettings, LiveCameraDefaultsAgreeInCfgSettingsAndLaunchFile) {
-  namespace live = mlg_stereo::live_camera;
-  const auto d = mlg_stereo::StereoDepthConfig::__getDefault__();
-  const ms::FrameSettings s;
-  EXPECT_EQ(d.iterations, live::kIterations);
-  EXPECT_EQ(s.iterations, live::kIterations);
-  EXPECT_EQ(d.max_disparity, live::kMaxDisparity);
-  EXPECT_EQ(s.max_disparity, live::kMaxDisparity);
-  // Without the launch file the scale stays automatic for every backend (SGBM at full resolution).
-  EXPECT_EQ(d.input_scale, 0.0);
-  EXPECT_EQ(s.input_scale, 0.0);
-  EXPECT_DOUBLE_EQ(d.convergence_px, live::kConvergencePx);
-  EXPECT_DOUBLE_EQ(s.convergence_px, live::kConvergencePx);
-  EXPECT_EQ(d.warm_start, live::kWarmStart);
-  EXPECT_EQ(s.warm_start, live::kWarmStart);
-  // The launch file's <arg name="X" default="V"/>.
+// Every .cfg setting can be given on roslaunch's command line: stereo_depth.launch has an <arg> with the .cfg's
+// default and passes it as the <param> of the same name. The network starts at the live scale, SGBM at the
+// input's (roslaunch's $(eval)), with the model distilled for these settings.
+TEST(FrameSettings, LaunchFileHasAnArgumentWithTheCfgDefaultForEverySetting) {
   std::ifstream file(std::string(MLG_STEREO_SOURCE_DIR) + "/launch/stereo_depth.launch");
   ASSERT_TRUE(file) << "launch/stereo_depth.launch";
   const std::string launch((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
@@ -297,14 +298,27 @@ TEST(FrameSettings, LiveCameraDefaultsAgreeInCfgSettingsAndLaunchFile) {
     const auto from = at + key.size();
     return launch.substr(from, launch.find('"', from) - from);
   };
-  EXPECT_EQ(std::stoi(arg_default("iterations")), live::kIterations);
-  EXPECT_EQ(std::stoi(arg_default("max_disparity")), live::kMaxDisparity);
-  // The network at the live scale, SGBM at the input's (roslaunch's $(eval)).
+  const auto d = mlg_stereo::StereoDepthConfig::__getDefault__();
+  for (const auto& p : mlg_stereo::StereoDepthConfig::__getParamDescriptions__()) {
+    EXPECT_NE(launch.find("<param name=\"" + p->name + "\" value=\"$(arg " + p->name + ")\"/>"), std::string::npos)
+        << p->name << " is not passed to the nodelet";
+    const std::string given = arg_default(p->name);
+    ASSERT_NE(given, "(absent)") << p->name << " has no launch argument";
+    if (p->name == "input_scale") continue;
+    boost::any value;
+    p->getValue(d, value);
+    if (p->type == "bool") {
+      EXPECT_EQ(given, boost::any_cast<bool>(value) ? "true" : "false") << p->name;
+    } else if (p->type == "int") {
+      EXPECT_EQ(std::stoi(given), boost::any_cast<int>(value)) << p->name;
+    } else {
+      EXPECT_DOUBLE_EQ(std::stod(given), boost::any_cast<double>(value)) << p->name;
+    }
+  }
   char expected[80];
-  std::snprintf(expected, sizeof(expected), "$(eval %.1f if backend == 'mlg' else 0.0)", live::kInputScale);
+  std::snprintf(expected, sizeof(expected), "$(eval %.1f if backend == 'mlg' else 0.0)",
+                mlg_stereo::live_camera::kInputScale);
   EXPECT_EQ(arg_default("input_scale"), expected);
-  EXPECT_DOUBLE_EQ(std::stod(arg_default("convergence_px")), live::kConvergencePx);
-  EXPECT_EQ(arg_default("warm_start"), d.warm_start ? "true" : "false");
   EXPECT_EQ(arg_default("model"), std::string("$(find mlg_stereo)/models/") + mlg_stereo::kLiveModelFile);
 }
 

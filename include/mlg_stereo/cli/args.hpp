@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "mlg_stereo/common/frame_settings_table.hpp"
+
 #ifdef MLG_STEREO_HAVE_OPENCV
 #include "mlg_stereo/io/stereo_datasets.hpp"
 #endif
@@ -76,20 +78,36 @@ std::string device_value(const ParsedArgs& args);
 std::string precision_value(const ParsedArgs& args, const std::string& device);
 std::string precision_value_of(const std::string& value, const std::string& device);
 
-// The per-frame matching options that infer and eval share (--iters, --refine), one help text each, and
-// their checked values (ValueError naming the option); bench times the same refinement.
-OptionSpec iterations_option();
-OptionSpec refinement_option();
-int iterations_value(const ParsedArgs& args);
 // --precision P, with the text every command shows.
 OptionSpec precision_option();
-// --no-sgbm-fusion: the mlg backend keeps its own disparity where SGBM answers (matchers/sgbm_fusion.hpp).
-OptionSpec sgbm_fusion_option();
-bool sgbm_fusion_value(const ParsedArgs& args);
-// --no-learned-refinement: the mlg backend leaves out its model file's learned full-resolution refinement.
-OptionSpec learned_refinement_option();
-bool learned_refinement_value(const ParsedArgs& args);
-int refinement_value(const ParsedArgs& args);
+#ifdef MLG_STEREO_HAVE_OPENCV
+// --sgbm-preset NAME: the SGBM parameters of the sgbm backend and of the fusion (matchers/sgbm_matcher.hpp).
+// Only where the build has OpenCV (SGBM).
+OptionSpec sgbm_preset_option();
+// Its value, "stereo_image_proc" when absent; ValueError naming --sgbm-preset and the presets otherwise.
+std::string sgbm_preset_value(const ParsedArgs& args);
+#endif
+
+// The per-frame settings' options (common/frame_settings_table.hpp), one per matching setting with a flag, with
+// the defaults of the command line (infer, eval, bench) or of the node (stream plays a live camera). A bool's
+// option turns it the other way from that default ("--no-sgbm-fusion", "--warm-start"); --scale takes "auto"
+// for 0. Names in `repeatable` may be given more than once (bench's --iters); names in `omit` are left out.
+enum class SettingDefaults { CommandLine, Node };
+std::vector<OptionSpec> frame_setting_options(SettingDefaults defaults,
+                                              const std::vector<std::string>& repeatable = {},
+                                              const std::vector<std::string>& omit = {});
+// The values given (the last one of a repeatable option), the defaults elsewhere; ValueError naming the option
+// and its range when a value is not a number or lies outside the table's range.
+// `omit`: as frame_setting_options' (a command's own option of that name is left to it).
+MatchSettings frame_setting_values(const ParsedArgs& args, SettingDefaults defaults,
+                                   const std::vector<std::string>& omit = {});
+// The option's name of a table setting ("iters" for iterations; "no-sgbm-fusion" for a bool that is on).
+std::string setting_option_name(const SettingInfo& row, SettingDefaults defaults);
+
+// A comma-separated --option (fallback when absent) whose every item is one of `allowed`; ValueError naming
+// --option and the unknown item (or that none was named), listing allowed_text.
+std::vector<std::string> list_value(const ParsedArgs& args, const std::string& option, const std::string& fallback,
+                                    const std::vector<std::string>& allowed, const std::string& allowed_text);
 
 // "LO..HI", as help strings and messages write a range (of common/setting_ranges.hpp).
 std::string range_text(int lo, int hi);
@@ -102,10 +120,6 @@ std::string network_disparity_help();
 
 // "WxH" -> (W, H); throws ValueError naming --option unless both lie in [lo, hi].
 std::pair<int64_t, int64_t> parse_size(const std::string& option, const std::string& value, int64_t lo, int64_t hi);
-
-// A --scale value: "auto" (or absent) -> 0, the matchers' kAutomaticScale; else a number in (0, 1]. Throws
-// ValueError naming --option otherwise.
-double parse_scale(const ParsedArgs& args, const std::string& option);
 
 #ifdef MLG_STEREO_HAVE_OPENCV
 // --dataset KIND (eval, stream, infer --sequence), `fallback` when absent; ValueError naming --dataset and

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "mlg_stereo/common/frame_settings_table.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/evaluation/metrics.hpp"
 #include "mlg_stereo/evaluation/photometric_metrics.hpp"
@@ -43,6 +44,8 @@ struct EvalReportHeader {
   int iterations = 0;
   int given_range = 0;  // --max-disp, 0 when each pair got its set's own range
   bool holes_are_errors = true;
+  MatchSettings settings;  // every per-frame setting the columns ran with (max_disparity: see given_range)
+  std::string sgbm_reference = "opencv";  // the SGBM preset whose answered pixels are "the pixels SGBM answers"
 };
 
 std::string eval_markdown(const EvalReportHeader& header, const std::vector<EvalColumn>& columns);

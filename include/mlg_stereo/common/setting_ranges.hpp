@@ -1,6 +1,6 @@
-// The ranges of the per-frame settings, one definition for the command line, the node and the network.
-// cfg/StereoDepth.cfg repeats them for dynamic_reconfigure (a .cfg cannot include C++); the ROS unit test
-// `FrameSettings.CfgRangesAreTheCoreRanges` compares the generated config with these constants.
+// The ranges of the per-frame settings, one definition for the command line, the node and the network: the
+// settings table (common/frame_settings_table.hpp) takes its rows' ranges from here, cfg/StereoDepth.cfg
+// repeats them for dynamic_reconfigure and a ROS unit test compares the generated config with the table.
 #pragma once
 
 namespace mlg_stereo::ranges {

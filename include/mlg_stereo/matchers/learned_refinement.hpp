@@ -1,8 +1,12 @@
-// The learned full-resolution refinement (network/full_resolution_refinement.hpp) on OpenCV images: the mlg
-// backend's last stage, and what `bench` times as the stage 'learned_refinement'.
+// The learned full-resolution refinement (network/full_resolution_refinement.hpp) on OpenCV images, and its
+// stage in the list after matching (matchers/disparity_stages.hpp), 'learned_refinement'.
 #pragma once
 
+#include <memory>
+
 #include <opencv2/core.hpp>
+
+#include "mlg_stereo/matchers/disparity_stages.hpp"
 
 #include "mlg_stereo/network/full_resolution_refinement.hpp"
 
@@ -13,6 +17,9 @@ namespace mlg_stereo {
 // refinement's weights are on. Throws std::invalid_argument naming the argument that is wrong.
 cv::Mat apply_learned_refinement(FullResolutionRefinement& refinement, const cv::Mat& grey_left,
                                  const cv::Mat& grey_right, const cv::Mat& disparity);
+
+// The stage: options.learned_refinement switches it; runs on the device the refinement's weights are on.
+std::shared_ptr<DisparityStage> learned_refinement_stage(FullResolutionRefinement refinement);
 
 // The refinement's inputs from OpenCV images, on the CPU; shared by the stage and its trainer so that both see
 // the same values. grey: CV_8UC1 -> 1 x 1 x H x W float in [0, 1].

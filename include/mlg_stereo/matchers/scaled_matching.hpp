@@ -27,12 +27,13 @@ struct ScaledMatch {
   bool automatic = false;           // chosen by automatic_scale
 };
 
-// Resizes left and right (area averaging) to matching_size(scale), matches, and brings disparity and
-// confidence back to input size by nearest neighbour (no blending across depth edges, NaN kept), the
-// disparity multiplied by scale_back. options.max_disparity is in matched pixels; options.initial_disparity
-// (input size) and options.convergence_px are in input pixels, like the result, and converted here; the
-// result's last_update_px is in input pixels too. Stage times: "resize",
-// "match", "match/<stage>". Throws what the matcher throws.
+// Resizes left and right (area averaging) to matching_size(scale), matches, and runs the matcher's stages
+// (matchers/disparity_stages.hpp: the refinements and the fusion at the matched size, then upsampling to the
+// input size by nearest neighbour, the disparity multiplied by scale_back). options.max_disparity is in
+// matched pixels; options.initial_disparity (input size) and options.convergence_px are in input pixels, like
+// the result, and converted here; the result's last_update_px is in input pixels too. Stage times: "resize",
+// "match", "match/<the backend's stage>", and each stage after matching under its name. Throws what the
+// matcher throws.
 ScaledMatch match_at_scale(StereoMatcher& matcher, const cv::Mat& left, const cv::Mat& right,
                            const MatchOptions& options, double scale);
 

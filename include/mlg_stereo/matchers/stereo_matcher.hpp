@@ -9,32 +9,26 @@
 
 #include <opencv2/core.hpp>
 
-#include "mlg_stereo/common/setting_ranges.hpp"
+#include "mlg_stereo/common/frame_settings_table.hpp"
 
 namespace mlg_stereo {
 
-// Per-call settings. Changing them never reloads weights.
-struct MatchOptions {
-  int iterations = 32;      // refinement iterations (iterative backends only), 1..64
-  int max_disparity = 192;  // search range in input pixels; backends round/clamp it and report what they used
+class DisparityStage;
+using DisparityStages = std::vector<std::shared_ptr<DisparityStage>>;
+
+// Per-call settings: the table's (common/frame_settings_table.hpp) and what a caller adds per frame. Changing
+// them never reloads weights. The frame pipeline (matchers/frame_pipeline.hpp) reads max_disparity in input
+// pixels and input_scale; a backend's match() is given the matched images and reads max_disparity in their
+// pixels.
+struct MatchOptions : MatchSettings {
+  MatchOptions() = default;
+  explicit MatchOptions(const MatchSettings& settings) : MatchSettings(settings) {}
   // Iterative backends: stop refining when the next iteration would end after this many ms from the start
   // of match() (at least one iteration runs); 0 = no budget. iterations_used says how many ran.
   double time_budget_ms = 0;
-  // mlg: half-width (matched px) of the band around the network's estimate that semi-global matching searches
-  // at the matched resolution for a precise, sub-pixel disparity (matchers/guided_refinement.hpp); 0 = off.
-  int refinement_radius = ranges::kDefaultRefinementRadius;
-  // mlg: where SGBM (stereo_image_proc's parameters, the same range) answers and its census cost is clearly
-  // lower than the network's, take SGBM's disparity (matchers/sgbm_fusion.hpp), then refine in the band.
-  bool sgbm_fusion = true;
-  // mlg: after the fusion, the model file's learned full-resolution refinement (network/
-  // full_resolution_refinement.hpp) adds its bounded residual, where the file has one; false = leave it out.
-  bool learned_refinement = true;
   // Warm start (iterative backends; others ignore it): a disparity of the same view and size as the inputs
   // of match(), px, NaN where unknown, usually the previous frame's result (matchers/stereo_stream.hpp).
   cv::Mat initial_disparity;
-  // Iterative backends: stop once an iteration changes the disparity by less than this on average (px of the
-  // matched images); 0 = run every iteration.
-  double convergence_px = 0;
 };
 
 struct MatchResult {
@@ -55,6 +49,9 @@ struct MatcherSpec {
   std::string device = "cpu";      // cpu | cuda | cuda:N
   std::string precision = "auto";  // auto | fp32 | fp16 | bf16 (auto: mlg bf16 features on AVX512-BF16 CPUs)
   int num_threads = 0;             // 0 = all cores
+  // The SGBM parameters (matchers/sgbm_matcher.hpp sgbm_preset): the sgbm backend's, and the SGBM fusion's of
+  // the backends that run it (mlg, torchscript). stereo_image_proc | opencv.
+  std::string sgbm_preset = "stereo_image_proc";
 };
 
 class StereoMatcher {
@@ -69,8 +66,16 @@ class StereoMatcher {
   virtual int trained_max_disparity() const { return 0; }
   // Smallest image (width and height, px) the backend accepts: the automatic scale never goes below it.
   virtual int minimum_side() const { return 1; }
+  // The stages after matching that this backend's output goes through, in order (matchers/disparity_stages.hpp:
+  // standard_stages for mlg and torchscript); the frame pipeline runs them. By default upsampling to the
+  // input size only, as for a backend whose output is final at its resolution (SGBM).
+  virtual const DisparityStages& stages() const;
   // Whether options.learned_refinement has anything to run (mlg with a model file that carries one).
-  virtual bool has_learned_refinement() const { return false; }
+  bool has_learned_refinement() const;
+  // One line on how the backend's compute library runs on this machine (mlg: the libtorch operator check,
+  // network/ops/operator_check.hpp), and whether all is right; "" and true for backends without one.
+  virtual std::string runtime_report() const { return ""; }
+  virtual bool runtime_all_right() const { return true; }
 };
 
 // The backend names create_matcher knows, in the order the help texts list them: the one list that the

@@ -12,17 +12,12 @@
 
 namespace mlg_stereo {
 
-// The node's launch defaults for a live camera (launch/stereo_depth.launch and cfg/StereoDepth.cfg repeat
-// them; a test compares): chosen so that a 640x480 stream at 10 Hz gets 2 Hz or more of disparity on two
-// CPU cores (docs/performance.md, "A live camera"). `mlg_stereo stream` plays sequences with them.
+// A live camera's matching scale for the mlg backend: what launch/stereo_depth.launch starts the network at
+// (the other live defaults are the table's node column, common/frame_settings_table.hpp; a test compares the
+// launch file with both), so that a 640x480 stream at 10 Hz gets disparity at a usable rate on two CPU cores
+// (docs/performance.md, "A live camera"). SGBM keeps the input's scale. `mlg_stereo stream` plays sequences so.
 namespace live_camera {
-constexpr int kIterations = 5;
-constexpr int kMaxDisparity = 256;       // input px
-constexpr double kInputScale = 0.5;      // the mlg backend's; SGBM keeps the input's
-constexpr double kConvergencePx = 0.1;   // input px
-// Off: with the shipped weights a warm start costs accuracy (docs/performance.md, "A live camera"): the
-// network refines its own previous output further than it was trained to and drifts.
-constexpr bool kWarmStart = false;
+constexpr double kInputScale = 0.5;
 }  // namespace live_camera
 
 struct StreamOptions {
@@ -31,7 +26,8 @@ struct StreamOptions {
   // Mean |grey difference| (0..255) between the left views' 32x24 thumbnails above which the scene is taken
   // as changed (a cut, the lights, an exposure jump); camera motion at a stream's pace stays far below it.
   double max_photometric_change = 25.0;
-  double convergence_px = live_camera::kConvergencePx;  // iterations stop when their mean update is below this (input px); 0 = never
+  // Iterations stop when their mean update is below this (input px); 0 = never. The node's default.
+  double convergence_px = node_match_settings().convergence_px;
 };
 
 // Why the last frame started cold ("" when it was warm).

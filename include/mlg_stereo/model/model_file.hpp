@@ -40,6 +40,13 @@ struct LoadedModel {
 // and, where the metadata announces one, the refinement's). Errors start with the path.
 LoadedModel load_model(const std::string& path);
 
+// The network (and the refinement, when not null) on `device` for inference at `precision`: weights in the
+// storage type (common/cpu_autocast.hpp), eval mode, 2-D convolutions channels-last on the CPU (oneDNN without
+// reorders); the refinement's convolutions bf16 where the feature network runs bf16. What the mlg backend and
+// bench's network-only cases do alike.
+void prepare_for_inference(MlgStereo& model, FullResolutionRefinement refinement, const torch::Device& device,
+                           torch::ScalarType precision);
+
 // Puts a DINOv2 backbone (official torch.save or Hugging Face layout) into the model's ViT, checking that
 // its size matches the configuration. Position embeddings keep their 37x37 table and are interpolated at
 // run time (cached per grid).

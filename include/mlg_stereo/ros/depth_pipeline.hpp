@@ -1,6 +1,6 @@
 // One frame from images to disparity, depth, points and confidence, at input resolution. ROS-free: the
-// matching is the StereoMatcher's, the geometry the core's (disparity_to_depth/points); this only resizes
-// for input_scale and masks.
+// matching is the frame pipeline's (matchers/frame_pipeline.hpp match_frame), the geometry the core's
+// (disparity_to_depth/points); this only masks.
 #pragma once
 
 #include <map>
@@ -10,7 +10,7 @@
 
 #include "mlg_stereo/geometry/stereo_geometry.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
-#include "mlg_stereo/matchers/stereo_stream.hpp"
+#include "mlg_stereo/matchers/frame_pipeline.hpp"
 #include "mlg_stereo/ros/frame_settings.hpp"
 
 namespace mlg_stereo {
@@ -41,14 +41,6 @@ struct DepthProducts {
   bool warm_start = false;   // started from the previous frame's result
   std::string cold_reason;   // why not, when it did not
   std::map<std::string, double> stage_ms;
-};
-
-// The stream a frame belongs to: with a StereoStream the frame starts from the previous one's result while the
-// stream is continuous (matchers/stereo_stream.hpp); without one every frame is matched on its own.
-struct StreamContext {
-  StereoStream* stream = nullptr;
-  double stamp_s = 0;
-  std::string calibration;  // changes when the calibration does
 };
 
 // left, right: matcher inputs of the same size and type. calib: at input resolution (outputs are at input

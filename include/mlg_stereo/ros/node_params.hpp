@@ -19,8 +19,10 @@ struct StaticParams {
   std::string depth_encoding = "32FC1";      // 32FC1 (metres, NaN) | 16UC1 (millimetres, 0)
   bool depth_rep117 = true;  // 32FC1: +Inf far, -Inf near, NaN no match; false: NaN only (always for 16UC1)
   double sync_warning_timeout = 5.0;         // seconds without a synchronized set before explaining why
-  int warmup_width = 320;                    // size of the dummy pair matched once at start
-  int warmup_height = 256;
+  // Size of the dummy pair matched once at start, through the frame pipeline at the initial settings: the
+  // camera's, so that the first frame finds the allocator pools and caches of its shapes.
+  int warmup_width = 640;
+  int warmup_height = 480;
 };
 
 // Reads ~backend, ~model, ... Returns an empty string, or why the parameters cannot be used.

@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+
 #include "cli_test_support.hpp"
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/common/setting_ranges.hpp"
@@ -26,19 +28,26 @@ std::string network_range() {
          std::to_string(ranges::kMinNetworkDisparity) + ".." + std::to_string(ranges::kMaxNetworkDisparity);
 }
 
+// train's --max-disp is the network's range; bench's, as every per-frame command's, the input's search range.
 TEST(TrainCli, HelpAndMessagesStateTheSettingRanges) {
+  const std::string input_range =
+      std::to_string(ranges::kMinDisparityRange) + ".." + std::to_string(ranges::kMaxDisparityRange) + " input px";
   for (const char* command : {"train", "bench"}) {
     const auto r = run_cli(std::string(command) + " --help");
     ASSERT_EQ(r.code, 0) << r.output;
     EXPECT_NE(r.output.find(iteration_range()), std::string::npos) << command << ": " << r.output;
-    EXPECT_NE(r.output.find(network_range()), std::string::npos) << command << ": " << r.output;
+    const std::string range = std::string(command) == "train" ? network_range() : input_range;
+    EXPECT_NE(r.output.find(range), std::string::npos) << command << ": " << r.output;
   }
   auto r = run_cli("bench --iters " + std::to_string(ranges::kMaxIterations + 1) + " --no-sgbm");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("--iters: expected " + iteration_range()), std::string::npos) << r.output;
-  r = run_cli("bench --max-disp " + std::to_string(ranges::kNetworkDisparityStep + 1) + " --no-sgbm");
+  r = run_cli("bench --max-disp " + std::to_string(ranges::kMinDisparityRange - 1) + " --no-sgbm");
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.output.find("--max-disp must be a multiple of"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--max-disp must be in " + std::to_string(ranges::kMinDisparityRange) + ".." +
+                          std::to_string(ranges::kMaxDisparityRange)),
+            std::string::npos)
+      << r.output;
   const auto out = fs::temp_directory_path() / ("mlg_stereo_train_ranges_" + std::to_string(::getpid()));
   r = run_cli("train --output " + out.string() + " --max-disp " +
               std::to_string(ranges::kMaxNetworkDisparity + ranges::kNetworkDisparityStep));
@@ -115,9 +124,13 @@ class TrainRecordsPaths : public ::testing::Test {
   fs::path dir_;
 };
 
-// A texture folder given as an absolute path is recorded relative to the working folder in the checkpoint,
-// the model file and the summary, and the run resumes from it.
-TEST_F(TrainRecordsPaths, AbsoluteTextureFolderIsRecordedRelativeToTheWorkingFolder) {
+// A texture folder given as an absolute path is recorded as a path that means the same on another machine,
+// never as a walk out of the working folder: here, inside the home folder, as "~/textures", in the checkpoint,
+// the model file and the summary; and the run resumes from it.
+TEST_F(TrainRecordsPaths, AbsoluteTextureFolderIsRecordedWithoutClimbingOutOfTheWorkingFolder) {
+  const char* saved = std::getenv("HOME");
+  const std::string home = saved ? saved : "";
+  ::setenv("HOME", dir_.c_str(), 1);  // the binary's home folder: dir_
   const auto textures = (dir_ / "textures").string();
   auto r = run_cli("scenes --out " + textures + " --count 1 --size 160x96 --max-disp 16 --seed 3");
   ASSERT_EQ(r.code, 0) << r.output;
@@ -126,18 +139,18 @@ TEST_F(TrainRecordsPaths, AbsoluteTextureFolderIsRecordedRelativeToTheWorkingFol
                               " --threads 1 --realistic-scenes --textures " + textures + "/";
   r = run_cli("train --output " + run + " --steps 2 --stop-after 1" + options);
   ASSERT_EQ(r.code, 0) << r.output;
-  const std::string relative = fs::path(textures).lexically_relative(fs::current_path()).string();
-  ASSERT_FALSE(relative.empty());
-  ASSERT_NE(relative.front(), '/');
   for (const char* file : {"checkpoint.safetensors", "model.safetensors"}) {
     const auto meta = mlg_stereo::load_safetensors(run + "/" + file).metadata;
     const auto recorded = mlg_stereo::parse_json(meta.at("trainer_options")).at("scene_textures").as_array();
     ASSERT_EQ(recorded.size(), 1u) << file;
-    EXPECT_EQ(recorded[0].as_string(), relative) << file;
+    EXPECT_EQ(recorded[0].as_string(), "~/textures") << file;
   }
   const auto data = mlg_stereo::load_json_file(run + "/summary.json").at("data").as_string();
-  EXPECT_NE(data.find("photo textures from " + relative + " ("), std::string::npos) << data;
+  EXPECT_NE(data.find("photo textures from ~/textures ("), std::string::npos) << data;
+  EXPECT_EQ(data.find("../"), std::string::npos) << data;
   r = run_cli("train --output " + run + " --resume --threads 1");
+  if (saved) ::setenv("HOME", home.c_str(), 1);
+  else ::unsetenv("HOME");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("at step 2/2"), std::string::npos) << r.output;
 }

@@ -196,7 +196,8 @@ TEST_F(ToolCli, ScenesEvaluateWithTruthAndSequencesWithout) {
 }
 
 // Without --max-disp each pair gets its own range (the scenes' calib.txt ndisp, rounded up to 16); the pixels
-// SGBM answers and the filled-SGBM baseline are scored beside the usual sets, and agree with the holes count.
+// SGBM answers (the first preset's, OpenCV's recommended settings) and each preset's filled baseline are
+// scored beside the usual sets, and agree with the holes count.
 TEST_F(ToolCli, EvalGivesEachPairItsRangeAndScoresWhereSgbmAnswers) {
   const auto scenes = file("scenes");
   ASSERT_EQ(run_cli("scenes --out " + scenes + " --count 2 --size 160x96 --max-disp 24 --seed 5").code, 0);
@@ -205,11 +206,14 @@ TEST_F(ToolCli, EvalGivesEachPairItsRangeAndScoresWhereSgbmAnswers) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("## Pixels SGBM answers"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("| scene_001 | sgbm | 48 |"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("| scene_001 | sgbm-opencv | 48 |"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("sgbm+sgbm"), std::string::npos) << "no network column, so no network-filled baseline";
   const auto j = mlg_stereo::load_json_file(file("ev") + "/results.json");
   EXPECT_EQ(j.at("given_range").as_number(), 0);
-  const auto& sgbm = j.at("backends").at("sgbm").at("pairs").as_array();
-  const auto& filled = j.at("backends").at("sgbm filled").at("pairs").as_array();
+  EXPECT_EQ(j.at("sgbm_reference").as_string(), "opencv");
+  EXPECT_TRUE(j.at("backends").contains("sgbm filled"));
+  const auto& sgbm = j.at("backends").at("sgbm-opencv").at("pairs").as_array();
+  const auto& filled = j.at("backends").at("sgbm-opencv filled").at("pairs").as_array();
   ASSERT_EQ(sgbm.size(), 2u);
   EXPECT_EQ(sgbm[0].at("range").as_number(), 32);  // ndisp 24
   EXPECT_EQ(sgbm[1].at("range").as_number(), 48);  // ndisp 40
@@ -297,7 +301,7 @@ TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
       ASSERT_TRUE(c.at("stages_ms").contains(stage)) << stage;
     }
 #ifdef MLG_STEREO_HAVE_OPENCV
-    EXPECT_TRUE(c.at("stages_ms").contains("refinement"));   // the mlg backend's stages after the network
+    EXPECT_TRUE(c.at("stages_ms").contains("band_refinement"));  // the stages after the network
     EXPECT_TRUE(c.at("stages_ms").contains("sgbm_fusion"));  // (no learned refinement in a random config)
 #endif
     // The stages partition the pass, the stages after the network included (lgru_per_iteration is a quotient).

@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "mlg_stereo/common/stage_names.hpp"
+#include "mlg_stereo/matchers/frame_pipeline.hpp"
 #include "mlg_stereo/matchers/guided_refinement.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "../test_support.hpp"
@@ -188,11 +190,11 @@ TEST(GuidedRefinement, MlgBackendRefinesTheNetworksEstimate) {
   options.max_disparity = 32;
   options.iterations = 8;
   options.learned_refinement = false;  // the band refinement's own effect (the learned one: test_aloe_accuracy)
-  const auto refined = matcher->match(left, right, options);
+  const auto refined = match_frame(*matcher, left, right, options).match.result;
   options.refinement_radius = 0;
-  const auto network = matcher->match(left, right, options);
-  EXPECT_TRUE(refined.stage_ms.count("refine"));
-  EXPECT_FALSE(network.stage_ms.count("refine"));
+  const auto network = match_frame(*matcher, left, right, options).match.result;
+  EXPECT_TRUE(refined.stage_ms.count(kBandRefinementStage));
+  EXPECT_FALSE(network.stage_ms.count(kBandRefinementStage));
   auto share_within = [&](const cv::Mat& d, float tolerance) {
     int64_t n = 0, close = 0;
     for (int y = 4; y < d.rows - 4; ++y) {

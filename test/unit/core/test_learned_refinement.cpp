@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "mlg_stereo/matchers/frame_pipeline.hpp"
 #include "mlg_stereo/matchers/learned_refinement.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/model/model_file.hpp"
@@ -83,9 +84,9 @@ TEST(LearnedRefinement, RunsInTheMlgBackendUnlessSwitchedOff) {
   MatchOptions options;
   options.iterations = 2;
   options.max_disparity = 32;
-  const cv::Mat with = matcher->match(left, right, options).disparity;
+  const cv::Mat with = match_frame(*matcher, left, right, options).match.result.disparity;
   options.learned_refinement = false;
-  const cv::Mat without = matcher->match(left, right, options).disparity;
+  const cv::Mat without = match_frame(*matcher, left, right, options).match.result.disparity;
   cv::Mat finite = (without == without);  // NaN != NaN
   ASSERT_GT(cv::countNonZero(finite), 0);
   double lo = 0, hi = 0;

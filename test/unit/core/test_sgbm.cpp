@@ -1,4 +1,5 @@
-// SGBM with stereo_image_proc defaults on a synthetic pair and on Middlebury 2001 tsukuba; the factory.
+// SGBM with stereo_image_proc defaults and OpenCV's recommended preset on a synthetic pair and on Middlebury
+// 2001 tsukuba; the factory.
 #include <cmath>
 #include <filesystem>
 
@@ -14,10 +15,36 @@
 namespace mlg_stereo {
 namespace {
 
-MatcherSpec sgbm_spec() {
+MatcherSpec sgbm_spec(const std::string& preset = kDefaultSgbmPreset) {
   MatcherSpec spec;
   spec.backend = "sgbm";
+  spec.sgbm_preset = preset;
   return spec;
+}
+
+// Share of ground-truth pixels of tsukuba (disparity = value / 16) more than 2 px off, no estimate counting as
+// off; *missing: the share without an estimate. -1 without ../shared.
+double tsukuba_bad_2(const std::string& preset, double* missing_share = nullptr) {
+  const std::string dir = test::shared_data("middlebury2001/tsukuba/");
+  if (!std::filesystem::exists(dir + "im2.png")) return -1;
+  const cv::Mat left = read_image(dir + "im2.png");
+  const cv::Mat right = read_image(dir + "im6.png");
+  const cv::Mat gt = read_image(dir + "disp2.png", cv::IMREAD_GRAYSCALE);
+  MatchOptions options;
+  options.max_disparity = 16;  // tsukuba's disparities lie in 0..15
+  const MatchResult r = create_matcher(sgbm_spec(preset))->match(left, right, options);
+  int total = 0, bad = 0, missing = 0;
+  for (int y = 0; y < gt.rows; ++y) {
+    for (int x = 0; x < gt.cols; ++x) {
+      if (gt.at<uchar>(y, x) == 0) continue;
+      ++total;
+      const float d = r.disparity.at<float>(y, x);
+      missing += std::isnan(d);
+      bad += std::isnan(d) || std::abs(d - gt.at<uchar>(y, x) / 16.f) > 2.f;
+    }
+  }
+  if (missing_share) *missing_share = total ? static_cast<double>(missing) / total : 0.0;
+  return total ? static_cast<double>(bad) / total : 1.0;
 }
 
 TEST(Sgbm, RecoversConstantShift) {
@@ -159,28 +186,47 @@ TEST(Sgbm, AcceptsColourAndSixteenBitInputs) {
 }
 
 TEST(Sgbm, TsukubaBadTwoBelowTwentyPercent) {
-  const std::string dir = test::shared_data("middlebury2001/tsukuba/");
-  if (!std::filesystem::exists(dir + "im2.png")) GTEST_SKIP() << "../shared absent: " << dir;
-  const cv::Mat left = read_image(dir + "im2.png");
-  const cv::Mat right = read_image(dir + "im6.png");
-  const cv::Mat gt = read_image(dir + "disp2.png", cv::IMREAD_GRAYSCALE);  // disparity = value / 16
+  double missing = 0;
+  const double bad2 = tsukuba_bad_2(kDefaultSgbmPreset, &missing);
+  if (bad2 < 0) GTEST_SKIP() << "../shared absent: middlebury2001/tsukuba";
+  std::cout << "tsukuba sgbm: bad-2 " << 100 * bad2 << "% (" << 100.0 * missing << "% without estimate)\n";
+  EXPECT_LT(bad2, 0.20);
+}
+
+// OpenCV's recommended settings (block 5, P1 = 8 * 25, P2 = 32 * 25, 3-way): as precise on the synthetic shift,
+// and on tsukuba a stronger baseline than stereo_image_proc's: fewer holes, fewer pixels off by 2 px or more.
+TEST(Sgbm, OpenCvPresetIsTheStrongerBaseline) {
+  const SgbmParameters p = sgbm_preset("opencv");
+  EXPECT_EQ(p.block_size, 5);
+  EXPECT_EQ(p.p1, 8 * 5 * 5);
+  EXPECT_EQ(p.p2, 32 * 5 * 5);
+  EXPECT_TRUE(p.three_way);
+  EXPECT_EQ(p.uniqueness_ratio, 10);
+  EXPECT_EQ(p.disp12_max_diff, 1);
+  cv::Mat left, right;
+  test::make_shifted_pair(320, 240, 9, CV_8UC1, left, right);
   MatchOptions options;
-  options.max_disparity = 16;  // tsukuba's disparities lie in 0..15
-  const MatchResult r = create_matcher(sgbm_spec())->match(left, right, options);
-  int total = 0, bad = 0, missing = 0;
-  for (int y = 0; y < gt.rows; ++y) {
-    for (int x = 0; x < gt.cols; ++x) {
-      if (gt.at<uchar>(y, x) == 0) continue;
-      ++total;
+  options.max_disparity = 20;
+  const MatchResult r = create_matcher(sgbm_spec("opencv"))->match(left, right, options);
+  int valid = 0, good = 0;
+  for (int y = 0; y < r.disparity.rows; ++y) {
+    for (int x = 0; x < r.disparity.cols; ++x) {
       const float d = r.disparity.at<float>(y, x);
-      missing += std::isnan(d);
-      bad += std::isnan(d) || std::abs(d - gt.at<uchar>(y, x) / 16.f) > 2.f;  // no estimate counts as bad
+      if (std::isnan(d)) continue;
+      ++valid;
+      good += std::abs(d - 9.f) <= 0.5f;
     }
   }
-  ASSERT_GT(total, 0);
-  const double bad2 = static_cast<double>(bad) / total;
-  std::cout << "tsukuba sgbm: bad-2 " << 100 * bad2 << "% (" << 100.0 * missing / total << "% without estimate)\n";
-  EXPECT_LT(bad2, 0.20);
+  EXPECT_GT(valid, 0.7 * left.total());
+  EXPECT_GT(good, 0.95 * valid);
+  double missing_ros = 0, missing_opencv = 0;
+  const double ros = tsukuba_bad_2(kDefaultSgbmPreset, &missing_ros);
+  if (ros < 0) GTEST_SKIP() << "../shared absent: middlebury2001/tsukuba";
+  const double opencv = tsukuba_bad_2("opencv", &missing_opencv);
+  std::cout << "tsukuba bad-2: stereo_image_proc " << 100 * ros << "% (holes " << 100 * missing_ros << "%), opencv "
+            << 100 * opencv << "% (holes " << 100 * missing_opencv << "%)\n";
+  EXPECT_LT(opencv, ros);
+  EXPECT_LT(missing_opencv, missing_ros);
 }
 
 TEST(MatcherFactory, UnknownBackendNamesValueAndAllowed) {
@@ -201,6 +247,24 @@ TEST(MatcherFactory, SgbmIsCpuOnly) {
   spec.device = "cuda";
   EXPECT_THROW(create_matcher(spec), std::runtime_error);
   EXPECT_EQ(create_matcher(sgbm_spec())->name(), "sgbm");
+  EXPECT_EQ(create_matcher(sgbm_spec("opencv"))->name(), "sgbm (opencv preset)");
+}
+
+// An unknown preset fails at creation, for every backend (they all may run SGBM), naming it and the presets.
+TEST(MatcherFactory, UnknownSgbmPresetIsNamedWithTheKnownOnes) {
+  for (const char* backend : {"sgbm", "mlg"}) {
+    MatcherSpec spec = sgbm_spec("fastest");
+    spec.backend = backend;
+    spec.config = "tiny";
+    try {
+      create_matcher(spec);
+      FAIL() << backend;
+    } catch (const std::runtime_error& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("'fastest'"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("stereo_image_proc | opencv"), std::string::npos) << msg;
+    }
+  }
 }
 
 }  // namespace

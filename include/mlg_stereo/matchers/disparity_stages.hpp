@@ -1,0 +1,61 @@
+// The stages after matching, declared once: an ordered list of named stages, each with the switch in
+// MatchOptions that turns it on, run by the frame pipeline (matchers/scaled_matching.hpp) on every backend's
+// output and timed under its name, which bench, the node's diagnostics and eval all read. Like OpenCV's
+// ximgproc filters they need only the images and a disparity, so any backend can use them. ROS-free;
+// OpenCV only (the learned refinement's stage, with libtorch, is in matchers/learned_refinement.hpp).
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "mlg_stereo/common/stage_names.hpp"
+#include "mlg_stereo/matchers/stereo_matcher.hpp"
+
+namespace mlg_stereo {
+
+// What the stages work on: the views and the disparity at one resolution, the matched one until the
+// upsampling stage brings everything to the input's.
+struct StageFrame {
+  cv::Mat grey_left, grey_right;  // CV_8UC1, the resolution of `disparity`
+  cv::Mat disparity;              // CV_32FC1, px of that resolution, NaN = no estimate
+  cv::Mat confidence;             // CV_32FC1 in [0, 1] of that size, or empty
+  int max_disparity = 0;          // the searched range, px of that resolution
+  cv::Mat input_left, input_right;  // the input images (any type match() takes), for upsampling_to_input
+};
+
+class DisparityStage {
+ public:
+  virtual ~DisparityStage() = default;
+  // The stage's name in stage_ms (bench, diagnostics, eval).
+  virtual std::string name() const = 0;
+  // Whether the options switch it on.
+  virtual bool enabled(const MatchOptions& options) const = 0;
+  // Throws std::invalid_argument naming what is wrong with the frame.
+  virtual void apply(StageFrame& frame, const MatchOptions& options) = 0;
+};
+
+// Semi-global matching in a band of options.refinement_radius px around the estimate (guided_refinement.hpp).
+std::shared_ptr<DisparityStage> band_refinement_stage();
+// SGBM (the named preset, matchers/sgbm_matcher.hpp) at the frame's range, fused where its census cost is
+// clearly lower (sgbm_fusion.hpp); options.sgbm_fusion.
+std::shared_ptr<DisparityStage> sgbm_fusion_stage(const std::string& sgbm_preset);
+// Disparity and confidence to the input's size by nearest neighbour (no blending across depth edges, NaN
+// kept), the disparity times input width / matched width; the grey views become the input's. Always on.
+std::shared_ptr<DisparityStage> upsampling_stage();
+
+// The order chosen on the selection set (docs/training.md, "SGBM fusion"): band refinement, then the fusion
+// (fusing first lets the band follow SGBM's outliers), then the learned refinement where there is one (it
+// was trained on the fused output), then upsampling to the input size.
+DisparityStages standard_stages(std::shared_ptr<DisparityStage> learned_refinement = nullptr,
+                                const std::string& sgbm_preset = "stereo_image_proc");
+// A backend whose output is final at its resolution (SGBM): upsampling only.
+DisparityStages upsampling_only_stages();
+
+// Runs each enabled stage in order; each one's wall time goes to (*stage_ms)[name].
+void run_stages(const DisparityStages& stages, StageFrame& frame, const MatchOptions& options,
+                std::map<std::string, double>* stage_ms);
+
+}  // namespace mlg_stereo

@@ -1,0 +1,115 @@
+#include "mlg_stereo/matchers/disparity_stages.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "mlg_stereo/io/image_io.hpp"
+#include "mlg_stereo/matchers/guided_refinement.hpp"
+#include "mlg_stereo/matchers/sgbm_fusion.hpp"
+#include "mlg_stereo/matchers/sgbm_matcher.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+class BandRefinementStage : public DisparityStage {
+ public:
+  std::string name() const override { return kBandRefinementStage; }
+  bool enabled(const MatchOptions& options) const override { return options.refinement_radius > 0; }
+  void apply(StageFrame& frame, const MatchOptions& options) override {
+    GuidedRefinementOptions refine;
+    refine.radius = options.refinement_radius;
+    frame.disparity = refine_in_band(frame.grey_left, frame.grey_right, frame.disparity, refine).disparity;
+  }
+};
+
+class SgbmFusionStage : public DisparityStage {
+ public:
+  explicit SgbmFusionStage(std::string preset) : preset_(std::move(preset)) {}
+  std::string name() const override { return kSgbmFusionStage; }
+  bool enabled(const MatchOptions& options) const override { return options.sgbm_fusion; }
+  void apply(StageFrame& frame, const MatchOptions&) override {
+    if (!sgbm_) {  // made on first use, kept for the next frames
+      MatcherSpec spec;
+      spec.backend = "sgbm";
+      spec.sgbm_preset = preset_;
+      sgbm_ = create_sgbm_matcher(spec);
+    }
+    MatchOptions range;
+    range.max_disparity = std::max(1, frame.max_disparity);
+    const cv::Mat sgbm = sgbm_->match(frame.grey_left, frame.grey_right, range).disparity;
+    frame.disparity = fuse_with_sgbm(frame.grey_left, frame.grey_right, frame.disparity, sgbm).disparity;
+  }
+
+ private:
+  std::string preset_;
+  std::unique_ptr<StereoMatcher> sgbm_;
+};
+
+class UpsamplingStage : public DisparityStage {
+ public:
+  std::string name() const override { return kUpsamplingStage; }
+  bool enabled(const MatchOptions&) const override { return true; }
+  void apply(StageFrame& frame, const MatchOptions&) override {
+    const cv::Size input = frame.input_left.size();
+    if (frame.disparity.size() == input) return;
+    const double scale_back = static_cast<double>(input.width) / frame.disparity.cols;
+    cv::Mat disparity;
+    cv::resize(frame.disparity, disparity, input, 0, 0, cv::INTER_NEAREST);
+    if (scale_back != 1.0) disparity *= scale_back;  // NaN stays NaN
+    frame.disparity = disparity;
+    if (!frame.confidence.empty()) {
+      cv::Mat confidence;
+      cv::resize(frame.confidence, confidence, input, 0, 0, cv::INTER_NEAREST);
+      frame.confidence = confidence;
+    }
+    frame.max_disparity = static_cast<int>(std::ceil(frame.max_disparity * scale_back));
+    frame.grey_left = to_grey8(frame.input_left);
+    frame.grey_right = to_grey8(frame.input_right);
+  }
+};
+
+}  // namespace
+
+std::shared_ptr<DisparityStage> band_refinement_stage() { return std::make_shared<BandRefinementStage>(); }
+std::shared_ptr<DisparityStage> sgbm_fusion_stage(const std::string& sgbm_preset) {
+  return std::make_shared<SgbmFusionStage>(sgbm_preset);
+}
+std::shared_ptr<DisparityStage> upsampling_stage() { return std::make_shared<UpsamplingStage>(); }
+
+DisparityStages standard_stages(std::shared_ptr<DisparityStage> learned_refinement, const std::string& sgbm_preset) {
+  DisparityStages stages{band_refinement_stage(), sgbm_fusion_stage(sgbm_preset)};
+  if (learned_refinement) stages.push_back(std::move(learned_refinement));
+  stages.push_back(upsampling_stage());
+  return stages;
+}
+
+DisparityStages upsampling_only_stages() { return {upsampling_stage()}; }
+
+void run_stages(const DisparityStages& stages, StageFrame& frame, const MatchOptions& options,
+                std::map<std::string, double>* stage_ms) {
+  for (const auto& stage : stages) {
+    if (!stage->enabled(options)) continue;
+    const auto start = std::chrono::steady_clock::now();
+    stage->apply(frame, options);
+    if (stage_ms) {
+      (*stage_ms)[stage->name()] =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    }
+  }
+}
+
+const DisparityStages& StereoMatcher::stages() const {
+  static const DisparityStages upsampling = upsampling_only_stages();  // stateless: one for all
+  return upsampling;
+}
+
+bool StereoMatcher::has_learned_refinement() const {
+  const auto& list = stages();
+  return std::any_of(list.begin(), list.end(),
+                     [](const auto& stage) { return stage->name() == kLearnedRefinementStage; });
+}
+
+}  // namespace mlg_stereo
