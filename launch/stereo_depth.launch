@@ -24,9 +24,10 @@
   <arg name="device" default="cpu"/>                   <!-- cpu | cuda | cuda:N -->
   <arg name="precision" default="auto"/>               <!-- auto (bf16 features on AVX512-BF16 CPUs) | fp32 | fp16 | bf16 -->
   <arg name="num_threads" default="0"/>
-  <!-- SGBM's parameters (the sgbm backend's, and the fusion's of mlg): stereo_image_proc | opencv
-       (OpenCV's recommended settings: block 5, 3-way; docs/ros.md) -->
-  <arg name="sgbm_preset" default="stereo_image_proc"/>                <!-- 0 = all cores -->
+  <!-- SGBM's parameters, stereo_image_proc | opencv (OpenCV's recommended settings: block 5, 3-way; docs/ros.md):
+       backend:=sgbm's, and the SGBM fusion's of the network -->
+  <arg name="sgbm_preset" default="stereo_image_proc"/>
+  <arg name="fusion_sgbm_preset" default="opencv"/>                <!-- 0 = all cores -->
   <arg name="approximate_sync" default="false"/>       <!-- false: ExactTime (identical stamps) -->
   <arg name="approximate_sync_max_interval" default="0.0"/>
   <arg name="queue_size" default="5"/>
@@ -84,6 +85,7 @@
       <param name="precision" value="$(arg precision)"/>
       <param name="num_threads" value="$(arg num_threads)"/>
       <param name="sgbm_preset" value="$(arg sgbm_preset)"/>
+      <param name="fusion_sgbm_preset" value="$(arg fusion_sgbm_preset)"/>
       <param name="approximate_sync" value="$(arg approximate_sync)"/>
       <param name="approximate_sync_max_interval" value="$(arg approximate_sync_max_interval)"/>
       <param name="queue_size" value="$(arg queue_size)"/>

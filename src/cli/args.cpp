@@ -282,19 +282,32 @@ int run_command(const std::string& name, const ArgParser& parser, const std::str
 }
 
 #ifdef MLG_STEREO_HAVE_OPENCV
-OptionSpec sgbm_preset_option() {
-  return {"sgbm-preset", "NAME",
-          "SGBM's parameters, of the sgbm backend and of the SGBM fusion: " + sgbm_preset_names_text() +
-              " (default " + kDefaultSgbmPreset + "; opencv: OpenCV's recommended settings, block 5, 3-way)"};
+namespace {
+
+std::string preset_value(const ParsedArgs& a, const std::string& option, const std::string& fallback) {
+  const auto names = list_value(a, option, fallback, sgbm_preset_names(), sgbm_preset_names_text());
+  if (names.size() != 1) throw ValueError("--" + option + ": one preset, got '" + a.value(option) + "'");
+  return names.front();
 }
 
-std::string sgbm_preset_value(const ParsedArgs& a) {
-  const std::string name = a.value("sgbm-preset", kDefaultSgbmPreset);
-  const auto& names = sgbm_preset_names();
-  if (std::find(names.begin(), names.end(), name) == names.end()) {
-    throw ValueError("--sgbm-preset: unknown value '" + name + "' (allowed: " + sgbm_preset_names_text() + ")");
-  }
-  return name;
+}  // namespace
+
+OptionSpec sgbm_preset_option() {
+  return {"sgbm-preset", "NAME",
+          "the sgbm backend's parameters: " + sgbm_preset_names_text() + " (default " + kDefaultSgbmPreset +
+              ", stereo_image_proc's; opencv: OpenCV's recommended settings, block 5, 3-way)"};
+}
+
+std::string sgbm_preset_value(const ParsedArgs& a) { return preset_value(a, "sgbm-preset", kDefaultSgbmPreset); }
+
+OptionSpec fusion_sgbm_preset_option() {
+  return {"fusion-sgbm-preset", "NAME",
+          "the SGBM fusion's parameters (mlg, torchscript): " + sgbm_preset_names_text() + " (default " +
+              MatcherSpec().fusion_sgbm_preset + ")"};
+}
+
+std::string fusion_sgbm_preset_value(const ParsedArgs& a) {
+  return preset_value(a, "fusion-sgbm-preset", MatcherSpec().fusion_sgbm_preset);
 }
 
 StereoDatasetKind dataset_kind_value(const ParsedArgs& a, const std::string& fallback) {

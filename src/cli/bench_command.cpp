@@ -77,7 +77,8 @@ std::vector<cli::OptionSpec> options() {
   const auto frame = cli::frame_setting_options(cli::SettingDefaults::CommandLine, {}, kOwnOptions);
   o.insert(o.begin() + 4, frame.begin(), frame.end());  // after --iters
 #ifdef MLG_STEREO_HAVE_OPENCV
-  o.insert(o.end() - 1, cli::sgbm_preset_option());  // SGBM's, timed beside the frame and in the fusion
+  o.insert(o.end() - 1, cli::sgbm_preset_option());  // the SGBM timed beside the frame
+  o.insert(o.end() - 1, cli::fusion_sgbm_preset_option());
 #endif
   return o;
 }
@@ -108,7 +109,8 @@ struct CaseResult {
 };
 
 struct BenchSettings {
-  std::string config = "tiny", model, device = "cpu", left, right, json, sgbm_preset = "stereo_image_proc";
+  std::string config = "tiny", model, device = "cpu", left, right, json;
+  std::string sgbm_preset = "stereo_image_proc", fusion_sgbm_preset = "opencv";  // (builds with OpenCV)
   std::vector<Case> cases;
   MatchSettings options;  // iterations per case
   int64_t runs = 3;
@@ -135,6 +137,7 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   s.sgbm = !a.flag("no-sgbm");
 #ifdef MLG_STEREO_HAVE_OPENCV
   s.sgbm_preset = cli::sgbm_preset_value(a);
+  s.fusion_sgbm_preset = cli::fusion_sgbm_preset_value(a);
 #endif
   s.kernels = a.flag("kernels");
   s.flops = a.flag("flops");
@@ -295,7 +298,7 @@ Timings time_frames(const BenchSettings& s, const Case& c, const Pair& pair, con
   spec.device = s.device;
   spec.precision = c.precision;
   spec.num_threads = s.threads;
-  spec.sgbm_preset = s.sgbm_preset;
+  spec.fusion_sgbm_preset = s.fusion_sgbm_preset;
   auto matcher = create_matcher(spec);
   const cv::Mat left = bgr_of(pair.left), right = bgr_of(pair.right);
   MatchOptions options(s.options);

@@ -53,6 +53,7 @@ std::vector<cli::OptionSpec> options() {
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       cli::precision_option(),
       cli::sgbm_preset_option(),
+      cli::fusion_sgbm_preset_option(),
       {"sgbm-presets", "LIST", "the SGBM presets scored beside the backends, each with its filled and network-filled "
                                "baselines; the first gives the pixels SGBM answers (default opencv,stereo_image_proc)"},
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
@@ -117,6 +118,7 @@ EvalSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.spec.sgbm_preset = cli::sgbm_preset_value(a);
+  s.spec.fusion_sgbm_preset = cli::fusion_sgbm_preset_value(a);
   s.sgbm_presets =
       cli::list_value(a, "sgbm-presets", "opencv,stereo_image_proc", sgbm_preset_names(), sgbm_preset_names_text());
   s.options = MatchOptions(cli::frame_setting_values(a, cli::SettingDefaults::CommandLine));

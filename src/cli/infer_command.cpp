@@ -61,6 +61,7 @@ std::vector<cli::OptionSpec> options() {
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       cli::precision_option(),
       cli::sgbm_preset_option(),
+      cli::fusion_sgbm_preset_option(),
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
       {"calib", "FILE", "Middlebury calib.txt or KITTI/Karlsruhe calibration file"},
       {"fx", "F", "focal length in pixels (instead of --calib)"},
@@ -158,6 +159,7 @@ InferSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.spec.sgbm_preset = cli::sgbm_preset_value(a);
+  s.spec.fusion_sgbm_preset = cli::fusion_sgbm_preset_value(a);
   s.options = MatchOptions(cli::frame_setting_values(a, cli::SettingDefaults::CommandLine));
   // A warm start stops iterating as the node does unless --convergence says otherwise.
   if (s.options.warm_start && !a.has("convergence")) s.options.convergence_px = node_match_settings().convergence_px;

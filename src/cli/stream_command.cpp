@@ -48,6 +48,7 @@ std::vector<cli::OptionSpec> options() {
       {"device", "DEV", "cpu (default) | cuda | cuda:N"},
       cli::precision_option(),
       cli::sgbm_preset_option(),
+      cli::fusion_sgbm_preset_option(),
       {"threads", "N", "CPU threads, 0 = all cores (default)"},
       {"help", "", "show this help"},
   };
@@ -106,6 +107,7 @@ StreamSettings read_settings(const cli::ParsedArgs& a) {
   s.spec.precision = cli::precision_value(a, s.spec.device);
   s.spec.num_threads = a.int_value("threads", 0, 0, 1024);
   s.spec.sgbm_preset = cli::sgbm_preset_value(a);
+  s.spec.fusion_sgbm_preset = cli::fusion_sgbm_preset_value(a);
   s.options = MatchOptions(cli::frame_setting_values(a, cli::SettingDefaults::Node));
   s.options.time_budget_ms = a.double_value("budget-ms", 0);
   if (!(s.options.time_budget_ms >= 0)) throw ValueError("--budget-ms must be >= 0");

@@ -1,6 +1,7 @@
 // create_matcher(): the one place that maps a backend name to its implementation.
 #include <filesystem>
 #include <stdexcept>
+#include <utility>
 
 #include "mlg_stereo/matchers/mlg_matcher.hpp"
 #include "mlg_stereo/matchers/sgbm_matcher.hpp"
@@ -22,10 +23,15 @@ std::string matcher_backends_text() {
 }
 
 std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec) {
-  try {
-    sgbm_preset(spec.sgbm_preset);  // every backend may run SGBM (itself or for the fusion): fail at start
-  } catch (const std::invalid_argument& e) {
-    throw std::runtime_error(std::string("sgbm_preset: ") + e.what());
+  // Every backend may run SGBM (itself or for the fusion): an unknown preset fails at start.
+  const std::pair<const char*, std::string> presets[] = {{"sgbm_preset", spec.sgbm_preset},
+                                                         {"fusion_sgbm_preset", spec.fusion_sgbm_preset}};
+  for (const auto& [name, value] : presets) {
+    try {
+      sgbm_preset(value);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(std::string(name) + ": " + e.what());
+    }
   }
   if (spec.backend == "mlg") return create_mlg_matcher(spec);
   if (spec.backend == "sgbm") return create_sgbm_matcher(spec);

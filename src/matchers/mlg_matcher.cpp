@@ -171,18 +171,18 @@ std::unique_ptr<StereoMatcher> create_mlg_matcher(const MatcherSpec& spec) {
   if (!spec.model.empty()) {
     auto loaded = load_model(spec.model);
     return std::make_unique<MlgMatcher>(loaded.model, device, dtype, spec.model, trained_range(loaded),
-                                        loaded.refinement, spec.sgbm_preset);
+                                        loaded.refinement, spec.fusion_sgbm_preset);
   }
   if (spec.config.empty()) {
     const auto shipped = require_default_model();
     auto loaded = load_model(shipped);
     return std::make_unique<MlgMatcher>(loaded.model, device, dtype, shipped, trained_range(loaded),
-                                        loaded.refinement, spec.sgbm_preset);
+                                        loaded.refinement, spec.fusion_sgbm_preset);
   }
   std::cerr << "warning: mlg backend runs configuration '" << spec.config
             << "' with RANDOM weights: the output is not depth (plumbing and speed checks only)\n";
   return std::make_unique<MlgMatcher>(create_model(load_builtin_config(spec.config)), device, dtype,
-                                      spec.config + ", random weights", 0, nullptr, spec.sgbm_preset);
+                                      spec.config + ", random weights", 0, nullptr, spec.fusion_sgbm_preset);
 }
 
 }  // namespace mlg_stereo

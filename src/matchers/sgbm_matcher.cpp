@@ -32,6 +32,13 @@ class SgbmMatcher final : public StereoMatcher {
     result.stage_ms["preprocess"] = ms_since(start);
 
     const int range = (options.max_disparity + 15) / 16 * 16;  // SGBM needs a multiple of 16
+    result.max_disparity_used = range;
+    if (params_.min_disparity + range >= l.cols) {
+      // No column has its whole range inside the image: OpenCV answers nowhere in SGBM mode and, in 3-way
+      // mode, fails an assertion and aborts the process while cleaning up (OpenCV 4.6).
+      result.disparity = cv::Mat(l.size(), CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+      return result;
+    }
     start = std::chrono::steady_clock::now();
     cv::Mat fixed_point;
     make_sgbm(range)->compute(l, r, fixed_point);
@@ -40,7 +47,6 @@ class SgbmMatcher final : public StereoMatcher {
     start = std::chrono::steady_clock::now();
     result.disparity = to_float(fixed_point);
     result.stage_ms["postprocess"] = ms_since(start);
-    result.max_disparity_used = range;
     return result;
   }
 

@@ -136,7 +136,7 @@ std::unique_ptr<StereoMatcher> create_torchscript_matcher(const MatcherSpec& spe
                                                                            : parse_precision(spec.precision, device);
   configure_cpu_runtime(spec.num_threads);
   torch::jit::Module module = load_module(spec.model, device, dtype);
-  return std::make_unique<TorchScriptMatcher>(std::move(module), device, dtype, spec.model, spec.sgbm_preset);
+  return std::make_unique<TorchScriptMatcher>(std::move(module), device, dtype, spec.model, spec.fusion_sgbm_preset);
 }
 
 }  // namespace mlg_stereo

@@ -13,7 +13,8 @@ std::string read_static_params(const ros::NodeHandle& nh, StaticParams* p) {
   nh.param<std::string>("device", m.device, "cpu");
   nh.param<std::string>("precision", m.precision, "auto");
   nh.param("num_threads", m.num_threads, 0);
-  nh.param<std::string>("sgbm_preset", m.sgbm_preset, m.sgbm_preset);  // checked by create_matcher
+  nh.param<std::string>("sgbm_preset", m.sgbm_preset, m.sgbm_preset);  // both checked by create_matcher
+  nh.param<std::string>("fusion_sgbm_preset", m.fusion_sgbm_preset, m.fusion_sgbm_preset);
   nh.param("queue_size", p->queue_size, 5);
   nh.param("approximate_sync", p->approximate_sync, false);
   nh.param("approximate_sync_max_interval", p->approximate_sync_max_interval, 0.0);

@@ -86,6 +86,9 @@ OptionSpec precision_option();
 OptionSpec sgbm_preset_option();
 // Its value, "stereo_image_proc" when absent; ValueError naming --sgbm-preset and the presets otherwise.
 std::string sgbm_preset_value(const ParsedArgs& args);
+// --fusion-sgbm-preset NAME: the SGBM fusion's (default opencv), checked alike.
+OptionSpec fusion_sgbm_preset_option();
+std::string fusion_sgbm_preset_value(const ParsedArgs& args);
 #endif
 
 // The per-frame settings' options (common/frame_settings_table.hpp), one per matching setting with a flag, with

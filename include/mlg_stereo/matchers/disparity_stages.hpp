@@ -50,7 +50,7 @@ std::shared_ptr<DisparityStage> upsampling_stage();
 // (fusing first lets the band follow SGBM's outliers), then the learned refinement where there is one (it
 // was trained on the fused output), then upsampling to the input size.
 DisparityStages standard_stages(std::shared_ptr<DisparityStage> learned_refinement = nullptr,
-                                const std::string& sgbm_preset = "stereo_image_proc");
+                                const std::string& sgbm_preset = "opencv");
 // A backend whose output is final at its resolution (SGBM): upsampling only.
 DisparityStages upsampling_only_stages();
 

@@ -49,9 +49,11 @@ struct MatcherSpec {
   std::string device = "cpu";      // cpu | cuda | cuda:N
   std::string precision = "auto";  // auto | fp32 | fp16 | bf16 (auto: mlg bf16 features on AVX512-BF16 CPUs)
   int num_threads = 0;             // 0 = all cores
-  // The SGBM parameters (matchers/sgbm_matcher.hpp sgbm_preset): the sgbm backend's, and the SGBM fusion's of
-  // the backends that run it (mlg, torchscript). stereo_image_proc | opencv.
+  // The SGBM parameters (matchers/sgbm_matcher.hpp sgbm_preset), stereo_image_proc | opencv: the sgbm backend's
+  // (stereo_image_proc's by default, the disparity its users know), and the SGBM fusion's of the backends that
+  // run it (mlg, torchscript: OpenCV's recommended settings, chosen on the selection set, docs/training.md).
   std::string sgbm_preset = "stereo_image_proc";
+  std::string fusion_sgbm_preset = "opencv";
 };
 
 class StereoMatcher {

@@ -250,12 +250,33 @@ TEST(MatcherFactory, SgbmIsCpuOnly) {
   EXPECT_EQ(create_matcher(sgbm_spec("opencv"))->name(), "sgbm (opencv preset)");
 }
 
+// A range as wide as the image leaves no column with its whole range inside it: no estimate anywhere, in
+// both presets (OpenCV's 3-way mode would abort the process there).
+TEST(Sgbm, RangeAsWideAsTheImageAnswersNowhereInEveryPreset) {
+  cv::Mat left, right;
+  test::make_shifted_pair(256, 96, 9, CV_8UC1, left, right);
+  for (const auto& preset : sgbm_preset_names()) {
+    for (const int range : {256, 300}) {
+      MatchOptions options;
+      options.max_disparity = range;
+      const MatchResult r = create_matcher(sgbm_spec(preset))->match(left, right, options);
+      ASSERT_EQ(r.disparity.size(), left.size()) << preset;
+      EXPECT_EQ(cv::countNonZero(r.disparity == r.disparity), 0) << preset << " " << range;  // all NaN
+    }
+    MatchOptions options;
+    options.max_disparity = 224;  // narrower than the image: the shift is found in the columns right of it
+    const MatchResult r = create_matcher(sgbm_spec(preset))->match(left, right, options);
+    EXPECT_NEAR(r.disparity.at<float>(48, 250), 9.0f, 0.5f) << preset;
+  }
+}
+
 // An unknown preset fails at creation, for every backend (they all may run SGBM), naming it and the presets.
 TEST(MatcherFactory, UnknownSgbmPresetIsNamedWithTheKnownOnes) {
   for (const char* backend : {"sgbm", "mlg"}) {
-    MatcherSpec spec = sgbm_spec("fastest");
+    MatcherSpec spec = sgbm_spec();
     spec.backend = backend;
     spec.config = "tiny";
+    (spec.backend == "sgbm" ? spec.sgbm_preset : spec.fusion_sgbm_preset) = "fastest";
     try {
       create_matcher(spec);
       FAIL() << backend;
