@@ -23,11 +23,12 @@
   <arg name="config" default=""/>                      <!-- mlg random-weights configuration (tests) -->
   <arg name="device" default="cpu"/>                   <!-- cpu | cuda | cuda:N -->
   <arg name="precision" default="auto"/>               <!-- auto (bf16 features on AVX512-BF16 CPUs) | fp32 | fp16 | bf16 -->
-  <arg name="num_threads" default="0"/>
+  <arg name="num_threads" default="0"/>                <!-- 0 = all cores -->
   <!-- SGBM's parameters, stereo_image_proc | opencv (OpenCV's recommended settings: block 5, 3-way; docs/ros.md):
-       backend:=sgbm's, and the SGBM fusion's of the network -->
+       backend:=sgbm's (stereo_image_proc's, as its users know it), and the mlg backend's SGBM fusion (OpenCV's:
+       better on every selection set, docs/training.md) -->
   <arg name="sgbm_preset" default="stereo_image_proc"/>
-  <arg name="fusion_sgbm_preset" default="opencv"/>                <!-- 0 = all cores -->
+  <arg name="fusion_sgbm_preset" default="opencv"/>
   <arg name="approximate_sync" default="false"/>       <!-- false: ExactTime (identical stamps) -->
   <arg name="approximate_sync_max_interval" default="0.0"/>
   <arg name="queue_size" default="5"/>
@@ -45,6 +46,7 @@
   <arg name="refinement_radius" default="6"/>         <!-- mlg: full-resolution refinement band, px; 0 = off -->
   <arg name="sgbm_fusion" default="true"/>             <!-- mlg: SGBM's disparity where it answers and matches clearly better -->
   <arg name="learned_refinement" default="true"/>      <!-- mlg: the model file's learned full-resolution refinement -->
+  <arg name="guided_upsampling" default="true"/>       <!-- at input_scale < 1: enlarge guided by the left image; false = nearest -->
   <arg name="max_disparity" default="256"/>           <!-- input-image pixels, as stereo_image_proc's range -->
   <!-- 0 = auto: the range fits the model's trained one. The network at half scale (a live camera's rate); SGBM
        at the input's, as stereo_image_proc. -->
@@ -98,6 +100,7 @@
       <param name="refinement_radius" value="$(arg refinement_radius)"/>
       <param name="sgbm_fusion" value="$(arg sgbm_fusion)"/>
       <param name="learned_refinement" value="$(arg learned_refinement)"/>
+      <param name="guided_upsampling" value="$(arg guided_upsampling)"/>
       <param name="max_disparity" value="$(arg max_disparity)"/>
       <param name="input_scale" value="$(arg input_scale)"/>
       <param name="max_latency_ms" value="$(arg max_latency_ms)"/>

@@ -23,7 +23,6 @@
 #include "mlg_stereo/common/json.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/network/model_config.hpp"
-#include "mlg_stereo/network/ops/channels_last.hpp"
 #include "mlg_stereo/network/ops/flop_counter.hpp"
 #include "mlg_stereo/network/stage_timer.hpp"
 #include "mlg_stereo/training/scene_generator.hpp"
@@ -319,16 +318,31 @@ Timings time_frames(const BenchSettings& s, const Case& c, const Pair& pair, con
 }
 #endif
 
+// The network alone on the case's pair, prepared as the mlg backend prepares it: for the --flops pass and the
+// cases of a build without OpenCV.
+struct NetworkPass {
+  torch::Tensor left, right;  // 1 x 3 x H x W on the device, in the storage type
+  RunSettings settings;
+};
+
+NetworkPass network_pass(MlgStereo& model, const BenchSettings& s, const Case& c, const Pair& pair,
+                         const torch::Device& device) {
+  const auto precision = parse_precision(c.precision, device);
+  prepare_for_inference(model, nullptr, device, precision);
+  const auto dtype = storage_dtype(precision, device);
+  NetworkPass pass{pair.left.to(device, dtype), pair.right.to(device, dtype),
+                   RunSettings{c.iterations, network_range(s.options.max_disparity), false}};
+  pass.settings.bf16_features = uses_cpu_autocast(precision, device);
+  return pass;
+}
+
 #ifndef MLG_STEREO_HAVE_OPENCV
 // A case in a build without OpenCV: the network's forward pass alone.
 Timings time_network(MlgStereo& model, const BenchSettings& s, const Case& c, const Pair& pair,
                      const torch::Device& device) {
-  const auto precision = parse_precision(c.precision, device);
-  prepare_for_inference(model, nullptr, device, precision);
-  const auto dtype = storage_dtype(precision, device);
-  const auto l = pair.left.to(device, dtype), r = pair.right.to(device, dtype);
-  RunSettings settings{c.iterations, network_range(s.options.max_disparity), false};
-  settings.bf16_features = uses_cpu_autocast(precision, device);
+  const NetworkPass pass = network_pass(model, s, c, pair, device);
+  const auto &l = pass.left, &r = pass.right;
+  const RunSettings& settings = pass.settings;
   torch::InferenceMode guard;
   model->forward(l, r, settings);  // warm-up
   reset_peak(device);
@@ -361,12 +375,9 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
   out.stages_ms["lgru_per_iteration"] = out.stages_ms["lgru_iterations"] / static_cast<double>(c.iterations);
   out.total_ms = median(t.totals);
   if (s.flops) {
-    prepare_for_inference(model, nullptr, device, precision);
-    RunSettings settings{c.iterations, network_range(s.options.max_disparity), false};
-    settings.bf16_features = uses_cpu_autocast(precision, device);
-    const auto dtype = storage_dtype(precision, device);
+    const NetworkPass pass = network_pass(model, s, c, pair, device);
     torch::InferenceMode guard;
-    out.stages_gflop = count_stage_gflop(model, pair.left.to(device, dtype), pair.right.to(device, dtype), settings, device);
+    out.stages_gflop = count_stage_gflop(model, pass.left, pass.right, pass.settings, device);
   }
   if (s.sgbm) out.sgbm_ms = run_sgbm(pair, s.options.max_disparity, s.runs, s.sgbm_preset);
   return out;

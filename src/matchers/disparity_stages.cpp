@@ -8,6 +8,7 @@
 
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/matchers/guided_refinement.hpp"
+#include "mlg_stereo/matchers/guided_upsampling.hpp"
 #include "mlg_stereo/matchers/sgbm_fusion.hpp"
 #include "mlg_stereo/matchers/sgbm_matcher.hpp"
 
@@ -48,25 +49,32 @@ class SgbmFusionStage : public DisparityStage {
   std::unique_ptr<StereoMatcher> sgbm_;
 };
 
+cv::Mat resized_nearest(const cv::Mat& image, const cv::Size& size) {
+  cv::Mat out;
+  cv::resize(image, out, size, 0, 0, cv::INTER_NEAREST);
+  return out;
+}
+
 class UpsamplingStage : public DisparityStage {
  public:
   std::string name() const override { return kUpsamplingStage; }
   bool enabled(const MatchOptions&) const override { return true; }
-  void apply(StageFrame& frame, const MatchOptions&) override {
+  void apply(StageFrame& frame, const MatchOptions& options) override {
     const cv::Size input = frame.input_left.size();
     if (frame.disparity.size() == input) return;
     const double scale_back = static_cast<double>(input.width) / frame.disparity.cols;
-    cv::Mat disparity;
-    cv::resize(frame.disparity, disparity, input, 0, 0, cv::INTER_NEAREST);
-    if (scale_back != 1.0) disparity *= scale_back;  // NaN stays NaN
-    frame.disparity = disparity;
-    if (!frame.confidence.empty()) {
-      cv::Mat confidence;
-      cv::resize(frame.confidence, confidence, input, 0, 0, cv::INTER_NEAREST);
-      frame.confidence = confidence;
+    cv::Mat grey_left = to_grey8(frame.input_left);
+    if (options.guided_upsampling) {
+      GuidedUpsampling up = guided_upsample(frame.disparity, frame.confidence, frame.grey_left, grey_left);
+      frame.disparity = up.disparity;
+      frame.confidence = up.confidence;
+    } else {
+      frame.disparity = resized_nearest(frame.disparity, input);
+      if (!frame.confidence.empty()) frame.confidence = resized_nearest(frame.confidence, input);
     }
+    if (scale_back != 1.0) frame.disparity *= scale_back;  // NaN stays NaN
     frame.max_disparity = static_cast<int>(std::ceil(frame.max_disparity * scale_back));
-    frame.grey_left = to_grey8(frame.input_left);
+    frame.grey_left = grey_left;
     frame.grey_right = to_grey8(frame.input_right);
   }
 };

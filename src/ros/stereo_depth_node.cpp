@@ -203,6 +203,7 @@ void StereoDepthNode::process(const StereoFrame& frame) {
     return;
   }
   const FrameSettings settings = settings_snapshot();  // the only read of the settings for this frame
+  const auto converting = Clock::now();
   const InputCheck check = check_stereo_inputs(*frame.left_image, *frame.left_info, *frame.right_image,
                                                *frame.right_info, inputs_->topics());
   if (!check.ok) {
@@ -223,6 +224,7 @@ void StereoDepthNode::process(const StereoFrame& frame) {
   FrameReport report;
   report.settings = settings;
   report.stage_ms["queue"] = ms_between(frame.received, start);
+  report.stage_ms["input_conversion"] = ms_between(converting, Clock::now());  // checks and cv_bridge
   DepthProducts products;
   try {
     if (stream_reset_.exchange(false)) stream_.reset("reconfigure");
@@ -270,19 +272,31 @@ void StereoDepthNode::publish_products(const StereoFrame& frame, const StereoCal
   // Every output: the input stamp and the left image's optical frame.
   std_msgs::Header header = frame.left_image->header;
   if (header.frame_id.empty()) header.frame_id = frame.left_info->header.frame_id;
+  // Each output's message making and publishing, timed apart: the node's work around the matcher.
+  const auto timed = [report](const char* name, const auto& publish) {
+    const auto begin = Clock::now();
+    publish();
+    report->stage_ms[std::string("publish/") + name] = ms_between(begin, Clock::now());
+  };
   if (demand.disparity) {
-    outputs_->publish_disparity(make_disparity_msg(header, products.disparity, disparity_fields(calib, products)));
+    timed("disparity", [&] {
+      outputs_->publish_disparity(make_disparity_msg(header, products.disparity, disparity_fields(calib, products)));
+    });
   }
   if (demand.depth) {
-    outputs_->publish_depth(make_depth_msg(header, products.depth, params_.depth_encoding),
-                            make_depth_info(header, *frame.left_info));
+    timed("depth", [&] {
+      outputs_->publish_depth(make_depth_msg(header, products.depth, params_.depth_encoding),
+                              make_depth_info(header, *frame.left_info));
+    });
   }
   if (demand.points) {
     const int decimation = report->settings.point_cloud_decimation;
-    outputs_->publish_points(make_cloud_msg(header, products.points, to_bgr8(left), decimation));
+    timed("points2", [&] { outputs_->publish_points(make_cloud_msg(header, products.points, to_bgr8(left), decimation)); });
   }
-  if (demand.confidence) outputs_->publish_confidence(make_float_msg(header, products.confidence));
-  if (demand.disparity_image) outputs_->publish_disparity_image(make_float_msg(header, products.disparity));
+  if (demand.confidence) timed("confidence", [&] { outputs_->publish_confidence(make_float_msg(header, products.confidence)); });
+  if (demand.disparity_image) {
+    timed("disparity_image", [&] { outputs_->publish_disparity_image(make_float_msg(header, products.disparity)); });
+  }
 
   report->published = demand;
   report->max_disparity_used = products.max_disparity_used;

@@ -35,6 +35,9 @@ namespace mlg_stereo {
   X(bool, learned_refinement, true, true, 0, 1, "", "learned-refinement",                                           \
     "learned refinement: the model file's full-resolution network adds a residual of at most 4 px, where the file " \
     "has one")                                                                                                      \
+  X(bool, guided_upsampling, true, true, 0, 1, "", "guided-upsampling",                                            \
+    "at a reduced input_scale, enlarge the disparity to the input's size guided by the full-size left image (edges " \
+    "where the image's are, no steps); off = nearest neighbour")                                                     \
   X(double, convergence_px, 0.0, 0.1, 0.0, ranges::kMaxConvergencePx, "input px", "convergence",                   \
     "stop iterating once an iteration moves the disparity by less than this on average; 0 = run every iteration")  \
   X(bool, warm_start, false, false, 0, 1, "", "warm-start",                                                         \

@@ -42,8 +42,9 @@ std::shared_ptr<DisparityStage> band_refinement_stage();
 // SGBM (the named preset, matchers/sgbm_matcher.hpp) at the frame's range, fused where its census cost is
 // clearly lower (sgbm_fusion.hpp); options.sgbm_fusion.
 std::shared_ptr<DisparityStage> sgbm_fusion_stage(const std::string& sgbm_preset);
-// Disparity and confidence to the input's size by nearest neighbour (no blending across depth edges, NaN
-// kept), the disparity times input width / matched width; the grey views become the input's. Always on.
+// Disparity and confidence to the input's size, the disparity times input width / matched width; the grey
+// views become the input's. Always on; options.guided_upsampling: guided by the full-size left view
+// (guided_upsampling.hpp), else by nearest neighbour (NaN kept either way).
 std::shared_ptr<DisparityStage> upsampling_stage();
 
 // The order chosen on the selection set (docs/training.md, "SGBM fusion"): band refinement, then the fusion

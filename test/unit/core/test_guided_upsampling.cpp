@@ -1,0 +1,134 @@
+// Enlarging a half-size disparity to the input's size: against scenes whose full-size disparity is known
+// exactly. A depth edge that falls inside a matched pixel lands on the image's edge when guided, where nearest
+// neighbour puts it on the matched grid; a slanted plane comes out without nearest neighbour's steps; the holes
+// are nearest neighbour's, and the stage scales the disparity to input pixels.
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "mlg_stereo/matchers/disparity_stages.hpp"
+#include "mlg_stereo/matchers/guided_upsampling.hpp"
+
+namespace mlg_stereo {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// The full-size truth sampled at the centres of the half-size pixels, in half-size px (what a matcher at
+// scale 0.5 would answer if it were exact).
+cv::Mat half_size_truth(const cv::Mat& truth) {
+  cv::Mat small(truth.rows / 2, truth.cols / 2, CV_32FC1);
+  for (int y = 0; y < small.rows; ++y)
+    for (int x = 0; x < small.cols; ++x) small.at<float>(y, x) = truth.at<float>(2 * y, 2 * x + 1) / 2;
+  return small;
+}
+
+cv::Mat half_size_view(const cv::Mat& grey) {
+  cv::Mat small;
+  cv::resize(grey, small, cv::Size(grey.cols / 2, grey.rows / 2), 0, 0, cv::INTER_AREA);
+  return small;
+}
+
+// Through the stage, as the frame pipeline runs it: disparity in input px.
+cv::Mat upsample(const cv::Mat& small_disparity, const cv::Mat& small_grey, const cv::Mat& grey, bool guided) {
+  StageFrame frame;
+  frame.disparity = small_disparity.clone();
+  frame.grey_left = frame.grey_right = small_grey;
+  frame.input_left = frame.input_right = grey;
+  frame.max_disparity = 32;
+  MatchOptions options;
+  options.guided_upsampling = guided;
+  run_stages({upsampling_stage()}, frame, options, nullptr);
+  EXPECT_EQ(frame.disparity.size(), grey.size());
+  EXPECT_EQ(frame.max_disparity, 64);
+  EXPECT_EQ(frame.grey_left.size(), grey.size());
+  return frame.disparity;
+}
+
+int pixels_off(const cv::Mat& disparity, const cv::Mat& truth, double tolerance) {
+  int off = 0;
+  for (int y = 0; y < truth.rows; ++y)
+    for (int x = 0; x < truth.cols; ++x)
+      if (!(std::abs(disparity.at<float>(y, x) - truth.at<float>(y, x)) <= tolerance)) ++off;
+  return off;
+}
+
+TEST(GuidedUpsampling, PutsADepthEdgeInsideAMatchedPixelOnTheImagesEdge) {
+  // A bright near object left of column 41 (odd: the edge splits the half-size pixel 20), a dark far
+  // background right of it.
+  constexpr int kEdge = 41;
+  cv::Mat grey(40, 96, CV_8UC1, cv::Scalar(60)), truth(40, 96, CV_32FC1, cv::Scalar(8.0));
+  grey.colRange(0, kEdge).setTo(200);
+  truth.colRange(0, kEdge).setTo(20.0);
+  const cv::Mat small = half_size_truth(truth), small_grey = half_size_view(grey);
+  const cv::Mat nearest = upsample(small, small_grey, grey, false);
+  const cv::Mat guided = upsample(small, small_grey, grey, true);
+  EXPECT_EQ(pixels_off(nearest, truth, 0.01), truth.rows);  // column 40 (in half-size pixel 20) takes 8
+  EXPECT_EQ(pixels_off(guided, truth, 0.01), 0);
+}
+
+TEST(GuidedUpsampling, ASlantedPlaneComesOutWithoutSteps) {
+  // Flat grey (nothing to follow but distance); disparity 10 + 0.3 x + 0.1 y, full-size px.
+  cv::Mat grey(48, 96, CV_8UC1, cv::Scalar(128)), truth(48, 96, CV_32FC1);
+  for (int y = 0; y < truth.rows; ++y)
+    for (int x = 0; x < truth.cols; ++x) truth.at<float>(y, x) = static_cast<float>(10 + 0.3 * x + 0.1 * y);
+  cv::Mat small(24, 48, CV_32FC1);
+  for (int y = 0; y < small.rows; ++y)
+    for (int x = 0; x < small.cols; ++x)  // the plane at the half-size pixel's centre, (2x + 0.5, 2y + 0.5)
+      small.at<float>(y, x) = static_cast<float>((10 + 0.3 * (2 * x + 0.5) + 0.1 * (2 * y + 0.5)) / 2);
+  const cv::Mat nearest = upsample(small, half_size_view(grey), grey, false);
+  const cv::Mat guided = upsample(small, half_size_view(grey), grey, true);
+  const cv::Rect inner(4, 4, 88, 40);  // away from the border, where the taps are one-sided
+  const double nearest_error = cv::mean(cv::abs(nearest(inner) - truth(inner)))[0];
+  const double guided_error = cv::mean(cv::abs(guided(inner) - truth(inner)))[0];
+  // Each full-size pixel is half a pixel from its sample in x and in y: |±0.15 ± 0.05| on average.
+  EXPECT_NEAR(nearest_error, 0.15, 0.01);
+  EXPECT_LT(guided_error, 0.06);
+}
+
+TEST(GuidedUpsampling, TakesOnlyEstimatesAndLeavesNaNWhereThereAreNone) {
+  cv::Mat grey(40, 80, CV_8UC1, cv::Scalar(100));
+  cv::Mat small(20, 40, CV_32FC1, cv::Scalar(6.0));
+  small.colRange(0, 20).setTo(kNaN);
+  const cv::Mat out = upsample(small, half_size_view(grey), grey, true);
+  for (int y = 0; y < out.rows; ++y) {
+    for (int x = 0; x < out.cols; ++x) {
+      const float d = out.at<float>(y, x);
+      if (x < 40) {
+        EXPECT_TRUE(std::isnan(d)) << x;  // the holes nearest neighbour keeps, no more, no less
+      } else {
+        EXPECT_FLOAT_EQ(d, 12.0f) << x;  // only the estimates, never a NaN in the average
+      }
+    }
+  }
+  small.setTo(kNaN);
+  const cv::Mat none = upsample(small, half_size_view(grey), grey, true);
+  EXPECT_EQ(cv::countNonZero(none == none), 0);  // NaN only
+}
+
+TEST(GuidedUpsampling, CarriesTheConfidenceAlongAndNamesWhatIsWrong) {
+  cv::Mat grey(20, 40, CV_8UC1, cv::Scalar(100)), small_grey(10, 20, CV_8UC1, cv::Scalar(100));
+  cv::Mat small(10, 20, CV_32FC1, cv::Scalar(3.0)), confidence(10, 20, CV_32FC1, cv::Scalar(0.25));
+  const GuidedUpsampling up = guided_upsample(small, confidence, small_grey, grey);
+  ASSERT_EQ(up.confidence.size(), grey.size());
+  EXPECT_NEAR(cv::mean(up.confidence)[0], 0.25, 1e-6);
+  EXPECT_TRUE(guided_upsample(small, cv::Mat(), small_grey, grey).confidence.empty());
+  const auto message = [&](const cv::Mat& d, const cv::Mat& c, const cv::Mat& gs, const cv::Mat& g) {
+    try {
+      guided_upsample(d, c, gs, g);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(cv::Mat(10, 20, CV_8UC1), cv::Mat(), small_grey, grey).find("disparity"), std::string::npos);
+  EXPECT_NE(message(small, cv::Mat(5, 5, CV_32FC1), small_grey, grey).find("confidence"), std::string::npos);
+  EXPECT_NE(message(small, cv::Mat(), grey, grey).find("guide_small"), std::string::npos);
+  EXPECT_NE(message(small, cv::Mat(), small_grey, cv::Mat(5, 5, CV_8UC1)).find("guide must"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mlg_stereo
