@@ -47,6 +47,7 @@
   <arg name="sgbm_fusion" default="true"/>             <!-- mlg: SGBM's disparity where it answers and matches clearly better -->
   <arg name="learned_refinement" default="true"/>      <!-- mlg: the model file's learned full-resolution refinement -->
   <arg name="guided_upsampling" default="true"/>       <!-- at input_scale < 1: enlarge guided by the left image; false = nearest -->
+  <arg name="refine_at_input_size" default="false"/>   <!-- at input_scale < 1: fusion and learned refinement at the input's size (~60 ms more) -->
   <arg name="max_disparity" default="256"/>           <!-- input-image pixels, as stereo_image_proc's range -->
   <!-- 0 = auto: the range fits the model's trained one. The network at half scale (a live camera's rate); SGBM
        at the input's, as stereo_image_proc. -->
@@ -101,6 +102,7 @@
       <param name="sgbm_fusion" value="$(arg sgbm_fusion)"/>
       <param name="learned_refinement" value="$(arg learned_refinement)"/>
       <param name="guided_upsampling" value="$(arg guided_upsampling)"/>
+      <param name="refine_at_input_size" value="$(arg refine_at_input_size)"/>
       <param name="max_disparity" value="$(arg max_disparity)"/>
       <param name="input_scale" value="$(arg input_scale)"/>
       <param name="max_latency_ms" value="$(arg max_latency_ms)"/>

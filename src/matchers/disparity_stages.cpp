@@ -79,6 +79,15 @@ class UpsamplingStage : public DisparityStage {
   }
 };
 
+// The same upsampling before the fusion and the learned refinement, so that they run at the input's size;
+// options.refine_at_input_size.
+class EarlyUpsamplingStage : public UpsamplingStage {
+ public:
+  bool enabled(const MatchOptions& options) const override { return options.refine_at_input_size; }
+};
+
+std::shared_ptr<DisparityStage> early_upsampling_stage() { return std::make_shared<EarlyUpsamplingStage>(); }
+
 }  // namespace
 
 std::shared_ptr<DisparityStage> band_refinement_stage() { return std::make_shared<BandRefinementStage>(); }
@@ -88,9 +97,9 @@ std::shared_ptr<DisparityStage> sgbm_fusion_stage(const std::string& sgbm_preset
 std::shared_ptr<DisparityStage> upsampling_stage() { return std::make_shared<UpsamplingStage>(); }
 
 DisparityStages standard_stages(std::shared_ptr<DisparityStage> learned_refinement, const std::string& sgbm_preset) {
-  DisparityStages stages{band_refinement_stage(), sgbm_fusion_stage(sgbm_preset)};
+  DisparityStages stages{band_refinement_stage(), early_upsampling_stage(), sgbm_fusion_stage(sgbm_preset)};
   if (learned_refinement) stages.push_back(std::move(learned_refinement));
-  stages.push_back(upsampling_stage());
+  stages.push_back(upsampling_stage());  // a no-op where the early one ran
   return stages;
 }
 
@@ -103,7 +112,7 @@ void run_stages(const DisparityStages& stages, StageFrame& frame, const MatchOpt
     const auto start = std::chrono::steady_clock::now();
     stage->apply(frame, options);
     if (stage_ms) {
-      (*stage_ms)[stage->name()] =
+      (*stage_ms)[stage->name()] +=  // a stage listed twice (upsampling) adds up
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     }
   }

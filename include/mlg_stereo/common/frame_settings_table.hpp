@@ -38,6 +38,9 @@ namespace mlg_stereo {
   X(bool, guided_upsampling, true, true, 0, 1, "", "guided-upsampling",                                            \
     "at a reduced input_scale, enlarge the disparity to the input's size guided by the full-size left image (edges " \
     "where the image's are, no steps); off = nearest neighbour")                                                     \
+  X(bool, refine_at_input_size, false, false, 0, 1, "", "refine-at-input-size",                                    \
+    "at a reduced input_scale, run the SGBM fusion and the learned refinement after the upsampling, at the "      \
+    "input's size: more precise, about 60 ms more a 640x480 frame on 2 cores")                                     \
   X(double, convergence_px, 0.0, 0.1, 0.0, ranges::kMaxConvergencePx, "input px", "convergence",                   \
     "stop iterating once an iteration moves the disparity by less than this on average; 0 = run every iteration")  \
   X(bool, warm_start, false, false, 0, 1, "", "warm-start",                                                         \

@@ -4,6 +4,9 @@
 // are nearest neighbour's, and the stage scales the disparity to input pixels.
 #include <cmath>
 #include <limits>
+#include <map>
+#include <memory>
+#include <string>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
@@ -128,6 +131,43 @@ TEST(GuidedUpsampling, CarriesTheConfidenceAlongAndNamesWhatIsWrong) {
   EXPECT_NE(message(small, cv::Mat(5, 5, CV_32FC1), small_grey, grey).find("confidence"), std::string::npos);
   EXPECT_NE(message(small, cv::Mat(), grey, grey).find("guide_small"), std::string::npos);
   EXPECT_NE(message(small, cv::Mat(), small_grey, cv::Mat(5, 5, CV_8UC1)).find("guide must"), std::string::npos);
+}
+
+// Stands in for the learned refinement: records the size it ran at.
+class SizeRecorder : public DisparityStage {
+ public:
+  std::string name() const override { return kLearnedRefinementStage; }
+  bool enabled(const MatchOptions&) const override { return true; }
+  void apply(StageFrame& frame, const MatchOptions&) override {
+    seen = frame.disparity.size();
+    grey_seen = frame.grey_left.size();
+  }
+  cv::Size seen, grey_seen;
+};
+
+TEST(StagePlacement, RefineAtInputSizeRunsTheStagesAfterTheFusionOnTheInputsGrid) {
+  cv::Mat grey(40, 80, CV_8UC1, cv::Scalar(100));
+  for (const bool at_input : {false, true}) {
+    auto recorder = std::make_shared<SizeRecorder>();
+    StageFrame frame;
+    frame.disparity = cv::Mat(20, 40, CV_32FC1, cv::Scalar(5.0));
+    frame.grey_left = frame.grey_right = half_size_view(grey);
+    frame.input_left = frame.input_right = grey;
+    frame.max_disparity = 16;
+    MatchOptions options;
+    options.refinement_radius = 0;
+    options.sgbm_fusion = false;
+    options.refine_at_input_size = at_input;
+    std::map<std::string, double> stage_ms;
+    run_stages(standard_stages(recorder), frame, options, &stage_ms);
+    const cv::Size expected = at_input ? grey.size() : cv::Size(40, 20);
+    EXPECT_EQ(recorder->seen, expected) << at_input;
+    EXPECT_EQ(recorder->grey_seen, expected) << at_input;
+    EXPECT_EQ(frame.disparity.size(), grey.size());  // the output at the input's size either way
+    EXPECT_FLOAT_EQ(frame.disparity.at<float>(10, 30), 10.0f);  // scaled once, not twice
+    EXPECT_EQ(frame.max_disparity, 32);
+    EXPECT_EQ(stage_ms.count(kUpsamplingStage), 1u);
+  }
 }
 
 }  // namespace
