@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 import rospy
 from sensor_msgs.msg import CameraInfo, Image
+from diagnostic_msgs.msg import DiagnosticArray
 from stereo_msgs.msg import DisparityImage
 
 
@@ -78,6 +79,17 @@ def main():
             received[msg.header.stamp.to_nsec()] = (time.time(), msg)
 
     rospy.Subscriber(ns + '/disparity', DisparityImage, on_disparity, queue_size=20, buff_size=1 << 26)
+    stages = {}  # the node's last 'latency <stage> (ms)' values (running means), from its diagnostics
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            if status.name.endswith(': stereo_depth'):
+                with lock:
+                    for kv in status.values:
+                        if kv.key.startswith('latency ') and kv.key.endswith(' (ms)'):
+                            stages[kv.key[len('latency '):-len(' (ms)')]] = kv.value
+
+    rospy.Subscriber('/diagnostics', DiagnosticArray, on_diagnostics, queue_size=5)
     deadline = time.time() + a.settle
     while time.time() < deadline and not all(pub.get_num_connections() > 0 for pub in pubs):
         time.sleep(0.1)
@@ -114,6 +126,10 @@ def main():
         np.percentile(latencies, 90) if latencies else float('nan'),
         max(latencies) if latencies else float('nan'),
         ('%.2f %%' % np.mean(bad2)) if bad2 else '-'))
+    with lock:
+        if stages:
+            print('node stages, ms (running means of its diagnostics): ' +
+                  ', '.join('%s %s' % kv for kv in sorted(stages.items())))
 
 
 if __name__ == '__main__':

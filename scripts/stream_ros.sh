@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The live-camera check through ROS: starts stereo_depth.launch (its defaults, or the arguments given) in its
 # own roscore, plays a folder of frames at RATE Hz with scripts/stream_ros.py and prints the output rate,
-# latency and bad-2 it measured on <camera>/disparity.
+# latency and bad-2 it measured on <camera>/disparity, then the node's per-stage latencies from its diagnostics.
 # usage: bash scripts/stream_ros.sh ROOT [RATE] [-- launch arguments, e.g. backend:=sgbm]
 # ROOT: e.g. `mlg_stereo scenes --out /tmp/seq --size 640x480 --max-disp 128 --frames 100` then /tmp/seq/scene_000.
 # Needs a build (scripts/build.sh) and python3-opencv.
