@@ -1,6 +1,6 @@
 <!-- Stereo depth on a recorded bag: rosbag play publishes /clock and every node runs on the bag's time.
      By default the node runs stereo_depth.launch's live settings, as on a robot: the live model, the network at
-     input_scale 0.5 and at most 5 iterations (SGBM at the input's scale). For the offline quality of
+     input_scale 0.5 and 1 iteration (SGBM at the input's scale). For the offline quality of
      `mlg_stereo infer` (seconds a frame on a CPU; play the bag slowly, e.g. rate:=0.1) give the default model
      at full scale with more iterations:
        roslaunch mlg_stereo replay.launch bag:=/path/pair.bag input_scale:=0 iterations:=32 \
@@ -16,7 +16,7 @@
   <arg name="device" default="cpu"/>
   <arg name="approximate_sync" default="false"/>
   <arg name="input_scale" default="$(eval 0.5 if backend == 'mlg' else 0.0)"/>  <!-- stereo_depth.launch's; 0 = auto -->
-  <arg name="iterations" default=""/>                 <!-- empty: stereo_depth.launch's (the live 5) -->
+  <arg name="iterations" default=""/>                 <!-- empty: stereo_depth.launch's (the live 1) -->
   <arg name="max_disparity" default="256"/>           <!-- input-image pixels -->
   <arg name="rviz" default="false"/>
   <arg name="frame" default="stereo_left_optical_frame"/>  <!-- rviz's fixed frame: the bag's left optical frame -->

@@ -40,7 +40,7 @@
   <!-- Initial dynamic reconfigure values (rqt_reconfigure changes them at run time). -->
   <!-- Live-camera defaults (the rate and accuracy they give: README, docs/performance.md "A live camera");
        input_scale:=0 iterations:=32 with the default model gives the offline quality of `mlg_stereo infer`. -->
-  <arg name="iterations" default="5"/>                 <!-- at most; convergence_px may stop earlier -->
+  <arg name="iterations" default="1"/>                 <!-- at most (1: as precise as 5 with the refinements, docs/training.md) -->
   <arg name="warm_start" default="false"/>             <!-- start from the previous frame's result (costs accuracy with the shipped weights) -->
   <arg name="convergence_px" default="0.1"/>           <!-- stop iterating below this mean update, px; 0 = never -->
   <arg name="refinement_radius" default="6"/>         <!-- mlg: full-resolution refinement band, px; 0 = off -->

@@ -281,7 +281,7 @@ TEST(FrameSettings, CfgAndTableHoldTheSameSettingsTypesDefaultsAndRanges) {
     for (const auto& row : *table) EXPECT_DOUBLE_EQ(ms::setting_value(s, row.name), row.node_default) << row.name;
   }
   EXPECT_EQ(mlg_stereo::MatchOptions().iterations, 32);
-  EXPECT_EQ(s.iterations, 5);
+  EXPECT_EQ(s.iterations, 1);  // the live camera's (docs/training.md, "Iterations at the live settings")
 }
 
 // Every .cfg setting can be given on roslaunch's command line: stereo_depth.launch has an <arg> with the .cfg's

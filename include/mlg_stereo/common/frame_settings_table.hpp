@@ -18,7 +18,7 @@ namespace mlg_stereo {
 // A bool's flag turns it the other way from the default: "--no-FLAG" when the default is on, "--FLAG" when off.
 // Settings the matchers and the stages after them read (MatchSettings).
 #define MLG_STEREO_MATCH_SETTINGS(X)                                                                                  \
-  X(int, iterations, 32, 5, ranges::kMinIterations, ranges::kMaxIterations, "", "iters",                            \
+  X(int, iterations, 32, 1, ranges::kMinIterations, ranges::kMaxIterations, "", "iters",                            \
     "refinement iterations of iterative matchers (mlg), at most: fewer is faster; convergence_px may stop them "     \
     "earlier")                                                                                                      \
   X(int, max_disparity, 256, 256, ranges::kMinDisparityRange, ranges::kMaxDisparityRange, "input px", "max-disp",   \
