@@ -65,15 +65,20 @@
   <arg name="manager" default="stereo_depth_manager"/> <!-- an existing manager when start_manager is false -->
   <arg name="start_manager" default="true"/>
   <arg name="respawn" default="false"/>
-  <!-- libgomp's threads spin at every barrier by default; beside another busy process that makes a frame many
-       times slower, and PASSIVE costs a few percent on an idle machine (docs/performance.md, "Beside another busy
-       process"). Read when the manager starts: a manager of your own needs the same environment variable. -->
+  <!-- libgomp's threads spin about 3 ms at every barrier by default: beside another busy process that makes a
+       frame many times slower. Sleeping at once (PASSIVE, spin count 0) costs each barrier a wake-up, which on a
+       virtual machine's idle core made the live settings 1.7x slower. A short spin (GOMP_SPINCOUNT, busy-wait
+       iterations before sleeping) keeps most of both: 5.7-5.9 Hz through ROS with 0, 6.5-7.1 with 1000, 1.3-1.6x
+       PASSIVE's time beside a busy process (docs/performance.md, "Beside another busy process"). 0 on cores
+       shared with busy nodes. Read when the manager starts: a manager of your own needs the same variables. -->
   <arg name="omp_wait_policy" default="PASSIVE"/>
+  <arg name="omp_spin_count" default="1000"/>
 
   <group ns="$(arg camera)">
     <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
           output="screen" respawn="$(arg respawn)">
       <env name="OMP_WAIT_POLICY" value="$(arg omp_wait_policy)"/>
+      <env name="GOMP_SPINCOUNT" value="$(arg omp_spin_count)"/>
     </node>
     <node pkg="nodelet" type="nodelet" name="stereo_depth" output="screen" respawn="$(arg respawn)"
           args="load mlg_stereo/stereo_depth $(arg manager)">
