@@ -67,10 +67,11 @@
   <arg name="respawn" default="false"/>
   <!-- libgomp's threads spin about 3 ms at every barrier by default: beside another busy process that makes a
        frame many times slower. Sleeping at once (PASSIVE, spin count 0) costs each barrier a wake-up, which on a
-       virtual machine's idle core made the live settings 1.7x slower. A short spin (GOMP_SPINCOUNT, busy-wait
-       iterations before sleeping) keeps most of both: 5.7-5.9 Hz through ROS with 0, 6.5-7.1 with 1000, 1.3-1.6x
-       PASSIVE's time beside a busy process (docs/performance.md, "Beside another busy process"). 0 on cores
-       shared with busy nodes. Read when the manager starts: a manager of your own needs the same variables. -->
+       virtual machine's idle core made the live settings 1.7x slower. A short spin (GOMP_SPINCOUNT: busy-wait
+       iterations before sleeping) keeps most of both: through ROS 0.8-1.8 Hz more than with 0 in each of 5 pairs
+       of runs, 1.3-1.4x PASSIVE's time beside a busy process (docs/performance.md, "A short spin before
+       sleeping"). 0 where the cores are shared with busy nodes. Read when the manager starts: a manager of your
+       own needs the same variables. -->
   <arg name="omp_wait_policy" default="PASSIVE"/>
   <arg name="omp_spin_count" default="1000"/>
 
