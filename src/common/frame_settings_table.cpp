@@ -16,9 +16,9 @@ constexpr SettingType type_of<double>() { return SettingType::Double; }
 template <>
 constexpr SettingType type_of<bool>() { return SettingType::Bool; }
 
-#define MLG_STEREO_SETTING_ROW(type, name, cli_default, node_default, lo, hi, unit, flag, help) \
+#define MLG_STEREO_SETTING_ROW(type, name, cli_default, node_default, lo, hi, unit, zero, flag, help) \
   SettingInfo{#name, type_of<type>(), static_cast<double>(cli_default), static_cast<double>(node_default), \
-              static_cast<double>(lo), static_cast<double>(hi), unit, flag, help},
+              static_cast<double>(lo), static_cast<double>(hi), unit, zero, flag, help},
 
 template <typename T>
 T from_double(double v) {
@@ -52,7 +52,7 @@ const SettingInfo* find_setting(const std::string& name) {
   return nullptr;
 }
 
-#define MLG_STEREO_NODE_DEFAULT(type, name, cli_default, node_default, lo, hi, unit, flag, help) \
+#define MLG_STEREO_NODE_DEFAULT(type, name, cli_default, node_default, lo, hi, unit, zero, flag, help) \
   s.name = node_default;
 
 MatchSettings node_match_settings() {
@@ -67,9 +67,9 @@ OutputSettings node_output_settings() {
   return s;
 }
 
-#define MLG_STEREO_GET_SETTING(type, field, cli_default, node_default, lo, hi, unit, flag, help) \
+#define MLG_STEREO_GET_SETTING(type, field, cli_default, node_default, lo, hi, unit, zero, flag, help) \
   if (name == #field) return static_cast<double>(s.field);
-#define MLG_STEREO_SET_SETTING(type, field, cli_default, node_default, lo, hi, unit, flag, help) \
+#define MLG_STEREO_SET_SETTING(type, field, cli_default, node_default, lo, hi, unit, zero, flag, help) \
   if (name == #field) {                                                                           \
     s.field = from_double<type>(value);                                                           \
     return;                                                                                       \

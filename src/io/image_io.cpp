@@ -69,6 +69,13 @@ void write_image(const std::string& path, const cv::Mat& image) {
   if (!ok) throw std::runtime_error("cannot write image file: " + path);
 }
 
+cv::Mat resized(const cv::Mat& image, const cv::Size& size, int interpolation) {
+  if (image.size() == size) return image;
+  cv::Mat out;
+  cv::resize(image, out, size, 0, 0, interpolation);
+  return out;
+}
+
 cv::Mat to_grey8(const cv::Mat& image) {
   check_supported(image, "to_grey8");
   const cv::Mat img8 = to_8bit_depth(image);

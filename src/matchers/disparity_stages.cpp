@@ -49,14 +49,10 @@ class SgbmFusionStage : public DisparityStage {
   std::unique_ptr<StereoMatcher> sgbm_;
 };
 
-cv::Mat resized_nearest(const cv::Mat& image, const cv::Size& size) {
-  cv::Mat out;
-  cv::resize(image, out, size, 0, 0, cv::INTER_NEAREST);
-  return out;
-}
-
 class UpsamplingStage : public DisparityStage {
  public:
+  // keep_right_view: the stages after this one need the right view at the input's size too.
+  explicit UpsamplingStage(bool keep_right_view = false) : keep_right_view_(keep_right_view) {}
   std::string name() const override { return kUpsamplingStage; }
   bool enabled(const MatchOptions&) const override { return true; }
   void apply(StageFrame& frame, const MatchOptions& options) override {
@@ -69,20 +65,24 @@ class UpsamplingStage : public DisparityStage {
       frame.disparity = up.disparity;
       frame.confidence = up.confidence;
     } else {
-      frame.disparity = resized_nearest(frame.disparity, input);
-      if (!frame.confidence.empty()) frame.confidence = resized_nearest(frame.confidence, input);
+      frame.disparity = resized(frame.disparity, input, cv::INTER_NEAREST);
+      if (!frame.confidence.empty()) frame.confidence = resized(frame.confidence, input, cv::INTER_NEAREST);
     }
     if (scale_back != 1.0) frame.disparity *= scale_back;  // NaN stays NaN
     frame.max_disparity = static_cast<int>(std::ceil(frame.max_disparity * scale_back));
     frame.grey_left = grey_left;
-    frame.grey_right = to_grey8(frame.input_right);
+    frame.grey_right = keep_right_view_ ? to_grey8(frame.input_right) : cv::Mat();  // empty: nothing reads it
   }
+
+ private:
+  bool keep_right_view_;
 };
 
 // The same upsampling before the fusion and the learned refinement, so that they run at the input's size;
 // options.refine_at_input_size.
 class EarlyUpsamplingStage : public UpsamplingStage {
  public:
+  EarlyUpsamplingStage() : UpsamplingStage(true) {}
   bool enabled(const MatchOptions& options) const override { return options.refine_at_input_size; }
 };
 

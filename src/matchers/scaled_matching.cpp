@@ -18,13 +18,6 @@ double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-cv::Mat resized(const cv::Mat& image, const cv::Size& size, int interpolation) {
-  if (image.size() == size) return image;
-  cv::Mat out;
-  cv::resize(image, out, size, 0, 0, interpolation);
-  return out;
-}
-
 // After the stages: in [0, 1], no NaN.
 cv::Mat clamped_confidence(const cv::Mat& confidence) {
   cv::Mat out = confidence.clone();

@@ -31,10 +31,7 @@ void add_settings(diagnostic_updater::DiagnosticStatusWrapper& st, const FrameRe
     for (const SettingInfo& row : *table) {
       const double v = setting_value(f.settings, row.name);
       const std::string& key = row.name;  // as the parameter is named (units: the .cfg, docs/ros.md)
-      // 0 switches these off or to automatic.
-      const bool zero_word = v == 0.0 && (row.name == "input_scale" || row.name == "convergence_px" ||
-                                          row.name == "max_latency_ms" || row.name == "points_max_rate");
-      st.add(key, zero_word ? std::string(row.name == "input_scale" ? "auto" : "off") : format_setting(row, v));
+      st.add(key, v == 0.0 && !row.zero.empty() ? row.zero : format_setting(row, v));  // 0 as "off" / "auto"
     }
   }
   st.add("iterations used by backend", f.iterations_used);

@@ -260,6 +260,8 @@ TEST(FrameSettings, CfgAndTableHoldTheSameSettingsTypesDefaultsAndRanges) {
     in_cfg.insert(p->name);
     const mlg_stereo::SettingInfo* row = mlg_stereo::find_setting(p->name);
     ASSERT_NE(row, nullptr) << p->name << " is in cfg/StereoDepth.cfg but not in the settings table";
+    // Diagnostics write 0 as the row's word ("off", "auto") exactly where the .cfg says what 0 does.
+    EXPECT_EQ(!row->zero.empty(), p->description.find("0 = ") != std::string::npos) << p->name << ": zero word";
     const char* type = row->type == mlg_stereo::SettingType::Int ? "int"
                        : row->type == mlg_stereo::SettingType::Bool ? "bool" : "double";
     EXPECT_EQ(p->type, type) << p->name;

@@ -22,6 +22,9 @@ cv::Mat to_grey8(const cv::Mat& image);
 // 8-bit BGR, grey replicated. Same accepted types as to_grey8.
 cv::Mat to_bgr8(const cv::Mat& image);
 
+// cv::resize to `size` with the interpolation (cv::INTER_*); the image itself where it has that size already.
+cv::Mat resized(const cv::Mat& image, const cv::Size& size, int interpolation);
+
 // "8UC3" style name of an OpenCV type, for messages.
 std::string type_name(int cv_type);
 

@@ -19,7 +19,7 @@ namespace mlg_stereo {
 // What the stages work on: the views and the disparity at one resolution, the matched one until the
 // upsampling stage brings everything to the input's.
 struct StageFrame {
-  cv::Mat grey_left, grey_right;  // CV_8UC1, the resolution of `disparity`
+  cv::Mat grey_left, grey_right;  // CV_8UC1, the resolution of `disparity` (the right empty after the last stage)
   cv::Mat disparity;              // CV_32FC1, px of that resolution, NaN = no estimate
   cv::Mat confidence;             // CV_32FC1 in [0, 1] of that size, or empty
   int max_disparity = 0;          // the searched range, px of that resolution
@@ -42,9 +42,10 @@ std::shared_ptr<DisparityStage> band_refinement_stage();
 // SGBM (the named preset, matchers/sgbm_matcher.hpp) at the frame's range, fused where its census cost is
 // clearly lower (sgbm_fusion.hpp); options.sgbm_fusion.
 std::shared_ptr<DisparityStage> sgbm_fusion_stage(const std::string& sgbm_preset);
-// Disparity and confidence to the input's size, the disparity times input width / matched width; the grey
-// views become the input's. Always on; options.guided_upsampling: guided by the full-size left view
-// (guided_upsampling.hpp), else by nearest neighbour (NaN kept either way).
+// Disparity and confidence to the input's size, the disparity times input width / matched width; the left
+// grey view becomes the input's, the right one is left empty (nothing after the last stage reads it; the
+// early upsampling of refine_at_input_size makes both the input's). Always on; options.guided_upsampling:
+// guided by the full-size left view (guided_upsampling.hpp), else by nearest neighbour (NaN kept either way).
 std::shared_ptr<DisparityStage> upsampling_stage();
 
 // The order chosen on the selection set (docs/training.md, "SGBM fusion"): band refinement, then the fusion

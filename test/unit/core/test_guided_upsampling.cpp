@@ -141,8 +141,9 @@ class SizeRecorder : public DisparityStage {
   void apply(StageFrame& frame, const MatchOptions&) override {
     seen = frame.disparity.size();
     grey_seen = frame.grey_left.size();
+    right_seen = frame.grey_right.size();
   }
-  cv::Size seen, grey_seen;
+  cv::Size seen, grey_seen, right_seen;
 };
 
 TEST(StagePlacement, RefineAtInputSizeRunsTheStagesAfterTheFusionOnTheInputsGrid) {
@@ -163,6 +164,7 @@ TEST(StagePlacement, RefineAtInputSizeRunsTheStagesAfterTheFusionOnTheInputsGrid
     const cv::Size expected = at_input ? grey.size() : cv::Size(40, 20);
     EXPECT_EQ(recorder->seen, expected) << at_input;
     EXPECT_EQ(recorder->grey_seen, expected) << at_input;
+    EXPECT_EQ(recorder->right_seen, expected) << at_input;  // both views, as the learned refinement needs
     EXPECT_EQ(frame.disparity.size(), grey.size());  // the output at the input's size either way
     EXPECT_FLOAT_EQ(frame.disparity.at<float>(10, 30), 10.0f);  // scaled once, not twice
     EXPECT_EQ(frame.max_disparity, 32);
