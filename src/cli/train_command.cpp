@@ -64,7 +64,7 @@ std::unique_ptr<Trainer> make_trainer(const cli::ParsedArgs& a, const RunControl
     }
     auto model = MlgStereo(model_config_from_json(info.config_json, path));
     auto source = make_data(options);
-    data = source->describe();
+    data = describe_data(*source, options);
     auto trainer = std::make_unique<Trainer>(model, options, source, teacher_of(options));
     trainer->load_checkpoint(path);
     std::cout << "resuming " << path << " at step " << trainer->next_step() << "\n";
@@ -75,7 +75,7 @@ std::unique_ptr<Trainer> make_trainer(const cli::ParsedArgs& a, const RunControl
   MlgStereo model = initial_model(a, options);
   if (a.has("dinov2")) import_dinov2_backbone(model, a.value("dinov2"));
   auto source = make_data(options);
-  data = source->describe();
+  data = describe_data(*source, options);
   return std::make_unique<Trainer>(model, options, source, teacher_of(options));
 }
 

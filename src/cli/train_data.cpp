@@ -1,9 +1,11 @@
 // `mlg_stereo train`'s data: the sample sources of its options, libtorch only without OpenCV.
 #include "train_data.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include "mlg_stereo/training/scene_generator.hpp"
@@ -17,16 +19,29 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// KIND:ROOT, or with `range` KIND:ROOT[@A..B] (as the sample sources split them), with `change` applied to ROOT.
-std::string map_spec_root(const std::string& spec, bool range, std::string (*change)(const std::string&)) {
+// Where ROOT lies in KIND:ROOT, or with `range` KIND:ROOT[@A..B] (as the sample sources split them):
+// {begin, end}; {npos, npos} when malformed (the sample source says so).
+std::pair<size_t, size_t> root_span(const std::string& spec, bool range) {
   const auto colon = spec.find(':');
-  if (colon == std::string::npos) return spec;  // malformed: the sample source says so
+  if (colon == std::string::npos) return {std::string::npos, std::string::npos};
   auto end = spec.size();
   if (range) {
     const auto at = spec.rfind('@');
     if (at != std::string::npos && at > colon) end = at;
   }
-  return spec.substr(0, colon + 1) + change(spec.substr(colon + 1, end - colon - 1)) + spec.substr(end);
+  return {colon + 1, end};
+}
+
+std::string spec_root(const std::string& spec, bool range) {
+  const auto [begin, end] = root_span(spec, range);
+  return begin == std::string::npos ? std::string() : spec.substr(begin, end - begin);
+}
+
+// The spec with `change` applied to its ROOT.
+std::string map_spec_root(const std::string& spec, bool range, std::string (*change)(const std::string&)) {
+  const auto [begin, end] = root_span(spec, range);
+  if (begin == std::string::npos) return spec;
+  return spec.substr(0, begin) + change(spec.substr(begin, end - begin)) + spec.substr(end);
 }
 
 // The options' folders passed through `change`: texture folders, dataset and unlabelled roots, the teacher.
@@ -72,6 +87,31 @@ TrainerOptions with_home_expanded(TrainerOptions o) {
   return o;
 }
 
+std::string describe_data(const SampleSource& source, const TrainerOptions& recorded) {
+  const TrainerOptions expanded = with_home_expanded(recorded);
+  // Each folder as expanded (what the sources name) and as recorded, longest first: one may begin another.
+  std::vector<std::pair<std::string, std::string>> folders;
+  for (size_t i = 0; i < recorded.scene_textures.size(); ++i) {
+    folders.emplace_back(expanded.scene_textures[i], recorded.scene_textures[i]);
+  }
+  for (size_t i = 0; i < recorded.datasets.size(); ++i) {
+    folders.emplace_back(spec_root(expanded.datasets[i], false), spec_root(recorded.datasets[i], false));
+  }
+  for (size_t i = 0; i < recorded.unlabelled.size(); ++i) {
+    folders.emplace_back(spec_root(expanded.unlabelled[i], true), spec_root(recorded.unlabelled[i], true));
+  }
+  std::sort(folders.begin(), folders.end(),
+            [](const auto& a, const auto& b) { return a.first.size() > b.first.size(); });
+  std::string text = source.describe();
+  for (const auto& [long_form, short_form] : folders) {
+    if (long_form.empty() || long_form == short_form) continue;
+    for (auto at = text.find(long_form); at != std::string::npos; at = text.find(long_form, at + short_form.size())) {
+      text.replace(at, long_form.size(), short_form);
+    }
+  }
+  return text;
+}
+
 std::shared_ptr<const SampleSource> make_data(const TrainerOptions& recorded) {
   const TrainerOptions o = with_home_expanded(recorded);
   SceneGeneratorOptions scene;
@@ -82,16 +122,7 @@ std::shared_ptr<const SampleSource> make_data(const TrainerOptions& recorded) {
   if (o.scene_realistic) scene = realistic_scene_options(scene);
   if (!o.scene_textures.empty()) {
 #ifdef MLG_STEREO_HAVE_OPENCV
-    TextureBank bank = load_texture_bank(o.scene_textures);
-    // The logs and the summary name each folder as the run records it ("~/..."), not as expanded here.
-    for (size_t i = 0; i < o.scene_textures.size(); ++i) {
-      const std::string& expanded = o.scene_textures[i];
-      for (auto at = bank.source.find(expanded); at != std::string::npos;
-           at = bank.source.find(expanded, at + recorded.scene_textures[i].size())) {
-        bank.source.replace(at, expanded.size(), recorded.scene_textures[i]);
-      }
-    }
-    scene.photos = std::make_shared<const TextureBank>(std::move(bank));
+    scene.photos = std::make_shared<const TextureBank>(load_texture_bank(o.scene_textures));
 #else
     throw std::runtime_error("--textures: this build has no OpenCV to read image files");
 #endif

@@ -25,5 +25,7 @@ std::string expand_home(const std::string& path);
 // KIND:ROOT[@A..B], and the teacher of a new run's options; with_home_expanded reads them back.
 void make_paths_portable(TrainerOptions& o);
 TrainerOptions with_home_expanded(TrainerOptions o);
+// The source's description (the logs' and the summary's "data") with every folder named as `recorded` names it.
+std::string describe_data(const SampleSource& source, const TrainerOptions& recorded);
 
 }  // namespace mlg_stereo::train_cli

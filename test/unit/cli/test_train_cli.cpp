@@ -126,7 +126,7 @@ class TrainRecordsPaths : public ::testing::Test {
 
 // A texture folder given as an absolute path is recorded as a path that means the same on another machine,
 // never as a walk out of the working folder: here, inside the home folder, as "~/textures", in the checkpoint,
-// the model file and the summary; and the run resumes from it.
+// the model file and the summary (a dataset folder there too); and the run resumes from it.
 TEST_F(TrainRecordsPaths, AbsoluteTextureFolderIsRecordedWithoutClimbingOutOfTheWorkingFolder) {
   const char* saved = std::getenv("HOME");
   const std::string home = saved ? saved : "";
@@ -136,7 +136,8 @@ TEST_F(TrainRecordsPaths, AbsoluteTextureFolderIsRecordedWithoutClimbingOutOfThe
   ASSERT_EQ(r.code, 0) << r.output;
   const auto run = (dir_ / "run").string();
   const std::string options = " --batch 1 --crop 128x64 --scene 160x80 --scene-max-disp 16 --iters 2 --max-disp 64"
-                              " --threads 1 --realistic-scenes --textures " + textures + "/";
+                              " --threads 1 --realistic-scenes --textures " + textures + "/ --dataset middeval3:" +
+                              textures;
   r = run_cli("train --output " + run + " --steps 2 --stop-after 1" + options);
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* file : {"checkpoint.safetensors", "model.safetensors"}) {
@@ -147,6 +148,8 @@ TEST_F(TrainRecordsPaths, AbsoluteTextureFolderIsRecordedWithoutClimbingOutOfThe
   }
   const auto data = mlg_stereo::load_json_file(run + "/summary.json").at("data").as_string();
   EXPECT_NE(data.find("photo textures from ~/textures ("), std::string::npos) << data;
+  EXPECT_NE(data.find("middeval3 ~/textures ("), std::string::npos) << data;  // a dataset folder too
+  EXPECT_EQ(data.find(dir_.string()), std::string::npos) << data;
   EXPECT_EQ(data.find("../"), std::string::npos) << data;
   r = run_cli("train --output " + run + " --resume --threads 1");
   if (saved) ::setenv("HOME", home.c_str(), 1);
