@@ -34,14 +34,9 @@ label() {  # name left right range
   /usr/bin/python3 - "$left" "$right" "$WORK/$name" "$dir" "$range" <<'PY'
 import sys
 import cv2, numpy as np
+sys.path.insert(0, 'scripts')  # run from the repository root
+from pfm import read_pfm, write_pfm
 left_path, right_path, work, out, ndisp = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], int(sys.argv[5])
-def read_pfm(path):
-    with open(path, 'rb') as f:
-        assert f.readline().strip() == b'Pf'
-        w, h = map(int, f.readline().split())
-        scale = float(f.readline())
-        d = np.frombuffer(f.read(), dtype='<f4' if scale < 0 else '>f4').reshape(h, w)
-    return np.flipud(d).astype(np.float32)
 dl = read_pfm(work + '/left/disparity.pfm')
 dr = np.fliplr(read_pfm(work + '/right/disparity.pfm'))  # the right view's disparity, x_r = x_l - d
 h, w = dl.shape
@@ -59,9 +54,7 @@ keep = consistent & textured
 label = np.where(keep, dl, np.inf).astype('<f4')
 cv2.imwrite(out + '/im0.png', cv2.imread(left_path, cv2.IMREAD_UNCHANGED))
 cv2.imwrite(out + '/im1.png', cv2.imread(right_path, cv2.IMREAD_UNCHANGED))
-with open(out + '/disp0GT.pfm', 'wb') as f:
-    f.write(b'Pf\n%d %d\n-1.0\n' % (w, h))
-    f.write(np.flipud(label).tobytes())
+write_pfm(out + '/disp0GT.pfm', label)
 with open(out + '/calib.txt', 'w') as f:
     f.write('width=%d\nheight=%d\nndisp=%d\n' % (w, h, ndisp))
 print('%s: %.1f %% of pixels labelled (consistent %.1f %%, textured %.1f %%)' % (

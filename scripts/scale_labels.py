@@ -15,22 +15,7 @@ import sys
 import cv2
 import numpy as np
 
-
-def read_pfm(path):
-    with open(path, 'rb') as f:
-        if f.readline().strip() != b'Pf':
-            sys.exit('scale_labels.py: %s is not a one-channel PFM' % path)
-        w, h = map(int, f.readline().split())
-        scale = float(f.readline())
-        data = np.frombuffer(f.read(), dtype='<f4' if scale < 0 else '>f4').reshape(h, w)
-    return np.flipud(data).astype(np.float32)
-
-
-def write_pfm(path, disparity):
-    h, w = disparity.shape
-    with open(path, 'wb') as f:
-        f.write(b'Pf\n%d %d\n-1.0\n' % (w, h))
-        f.write(np.flipud(disparity).astype('<f4').tobytes())
+from pfm import read_pfm, write_pfm
 
 
 def shrink_labels(disparity, factor):

@@ -20,14 +20,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from diagnostic_msgs.msg import DiagnosticArray
 from stereo_msgs.msg import DisparityImage
 
-
-def read_pfm(path):
-    with open(path, 'rb') as f:
-        f.readline()
-        w, h = map(int, f.readline().split())
-        scale = float(f.readline())
-        data = np.frombuffer(f.read(), dtype='<f4' if scale < 0 else '>f4').reshape(h, w)
-    return np.flipud(data).astype(np.float32)
+from pfm import read_pfm
 
 
 def image_msg(array, stamp, frame):
