@@ -17,6 +17,9 @@ struct GuidedUpsamplingOptions {
   double sigma_space = 1.5;      // matched px
   double sigma_range = 20.0;     // grey levels
   double same_surface_px = 1.0;  // matched px: candidates within this of the best-weighted one are averaged
+  // AVX-512 for the single-surface pixels where the CPU has it (the same result to the bit); false: the
+  // portable loop everywhere (tests compare the two).
+  bool vectorised = true;
 };
 
 struct GuidedUpsampling {

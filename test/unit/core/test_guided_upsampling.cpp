@@ -14,6 +14,7 @@
 
 #include "mlg_stereo/matchers/disparity_stages.hpp"
 #include "mlg_stereo/matchers/guided_upsampling.hpp"
+#include "mlg_stereo/network/ops/cpu_features.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -131,6 +132,69 @@ TEST(GuidedUpsampling, CarriesTheConfidenceAlongAndNamesWhatIsWrong) {
   EXPECT_NE(message(small, cv::Mat(5, 5, CV_32FC1), small_grey, grey).find("confidence"), std::string::npos);
   EXPECT_NE(message(small, cv::Mat(), grey, grey).find("guide_small"), std::string::npos);
   EXPECT_NE(message(small, cv::Mat(), small_grey, cv::Mat(5, 5, CV_8UC1)).find("guide must"), std::string::npos);
+}
+
+// A random scene with what the vectorised pass must get right: textured guides, depth edges, slanted and
+// noisy surfaces, holes (single pixels and blocks), a width that is no multiple of 16 and scales other than 2.
+struct RandomScene {
+  cv::Mat disparity, confidence, guide_small, guide;
+};
+
+RandomScene random_scene(cv::Size small_size, cv::Size size, uint64_t seed) {
+  cv::RNG rng(seed);
+  RandomScene s;
+  s.guide.create(size, CV_8UC1);
+  rng.fill(s.guide, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(s.guide, s.guide, cv::Size(5, 5), 1.5);
+  cv::resize(s.guide, s.guide_small, small_size, 0, 0, cv::INTER_AREA);
+  s.disparity.create(small_size, CV_32FC1);
+  s.confidence.create(small_size, CV_32FC1);
+  for (int y = 0; y < small_size.height; ++y) {
+    for (int x = 0; x < small_size.width; ++x) {
+      const bool near = s.guide_small.at<uint8_t>(y, x) > 128;  // edges that follow the image's
+      s.disparity.at<float>(y, x) = (near ? 30.0f : 8.0f) + 0.05f * x + static_cast<float>(rng.gaussian(0.3));
+      s.confidence.at<float>(y, x) = static_cast<float>(rng.uniform(0.0, 1.0));
+    }
+  }
+  for (int k = 0; k < small_size.area() / 50; ++k) {
+    s.disparity.at<float>(rng.uniform(0, small_size.height), rng.uniform(0, small_size.width)) = kNaN;
+  }
+  s.disparity(cv::Rect(0, 0, 7, 5)).setTo(kNaN);  // a hole block in the corner: clamped taps meet holes
+  return s;
+}
+
+// Equal to the bit, NaN where the other is NaN.
+int pixels_differing(const cv::Mat& a, const cv::Mat& b) {
+  int differing = 0;
+  for (int y = 0; y < a.rows; ++y) {
+    for (int x = 0; x < a.cols; ++x) {
+      const float u = a.at<float>(y, x), v = b.at<float>(y, x);
+      if (!(u == v || (std::isnan(u) && std::isnan(v)))) ++differing;
+    }
+  }
+  return differing;
+}
+
+TEST(GuidedUpsampling, VectorisedPassEqualsThePortableLoopToTheBit) {
+  if (!cpu_has_avx512f()) GTEST_SKIP() << "this CPU has no AVX-512F: only the portable loop runs";
+  const struct {
+    cv::Size small, size;
+  } cases[] = {{{160, 120}, {320, 240}}, {{101, 67}, {203, 134}}, {{90, 60}, {270, 181}}, {{64, 48}, {64, 48}}};
+  GuidedUpsamplingOptions vectorised, portable;
+  portable.vectorised = false;
+  for (int radius = 1; radius <= 3; ++radius) {
+    vectorised.radius = portable.radius = radius;
+    for (const auto& c : cases) {
+      const RandomScene s = random_scene(c.small, c.size, 17 + radius);
+      const GuidedUpsampling fast = guided_upsample(s.disparity, s.confidence, s.guide_small, s.guide, vectorised);
+      const GuidedUpsampling slow = guided_upsample(s.disparity, s.confidence, s.guide_small, s.guide, portable);
+      EXPECT_EQ(pixels_differing(fast.disparity, slow.disparity), 0) << c.size << " radius " << radius;
+      EXPECT_EQ(pixels_differing(fast.confidence, slow.confidence), 0) << c.size << " radius " << radius;
+      const cv::Mat fast_only = guided_upsample(s.disparity, cv::Mat(), s.guide_small, s.guide, vectorised).disparity;
+      EXPECT_EQ(pixels_differing(fast_only, slow.disparity), 0) << c.size << " radius " << radius;
+      EXPECT_GT(cv::countNonZero(slow.disparity == slow.disparity), c.size.area() / 2);  // mostly estimates
+    }
+  }
 }
 
 // Stands in for the learned refinement: records the size it ran at.
