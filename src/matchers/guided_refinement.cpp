@@ -62,6 +62,22 @@ Workspace& workspace() {
   return w;
 }
 
+// One row of band_match_costs. Cloned for the popcnt instruction: without it __builtin_popcountll is a library
+// call per label.
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target_clones("popcnt", "default")))
+#endif
+void match_costs_row(const uint64_t* cl, const uint64_t* cr, const int* low, const int* count, int W, int L,
+                     uint8_t* cost) {
+  for (int x = 0; x < W; ++x) {
+    uint8_t* c = cost + static_cast<size_t>(x) * L;
+    for (int k = 0; k < count[x]; ++k) {
+      const int d = low[x] + k, xr = x - d;
+      c[k] = (d < 0 || xr < 0 || xr >= W) ? kNoMatchCost : static_cast<uint8_t>(__builtin_popcountll(cl[x] ^ cr[xr]));
+    }
+  }
+}
+
 // C[(y * W + x) * L + k]: Hamming distance of the censuses at (x, y) and (x - d, y), d = low + k, k < count.
 void band_match_costs(const std::vector<uint64_t>& cl, const std::vector<uint64_t>& cr, const detail::Band& band,
                       int W, int H, std::vector<uint8_t>& cost) {
@@ -69,15 +85,8 @@ void band_match_costs(const std::vector<uint64_t>& cl, const std::vector<uint64_
   cost.assign(static_cast<size_t>(W) * H * L, kUnusedLaneCost);
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
-      for (int x = 0; x < W; ++x) {
-        const size_t p = static_cast<size_t>(y) * W + x;
-        uint8_t* c = &cost[p * L];
-        for (int k = 0; k < band.count[p]; ++k) {
-          const int d = band.low[p] + k, xr = x - d;
-          c[k] = (d < 0 || xr < 0 || xr >= W) ? kNoMatchCost
-                                              : static_cast<uint8_t>(__builtin_popcountll(cl[p] ^ cr[p - d]));
-        }
-      }
+      const size_t p = static_cast<size_t>(y) * W;
+      match_costs_row(&cl[p], &cr[p], &band.low[p], &band.count[p], W, L, &cost[p * L]);
     }
   });
 }
@@ -205,6 +214,23 @@ float choose(const int16_t* s, int count, int low, int x, double uniqueness) {
   return static_cast<float>(d + std::clamp(offset, -0.5, 0.5));
 }
 
+// One row of census_7x7 from the padded image (row y of the image is padded row y + 3): neighbours row-major,
+// the first in the highest bit.
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+#endif
+void census_row(const cv::Mat& padded, int y, int W, uint64_t* __restrict out) {
+  const uint8_t* __restrict centre = padded.ptr<uint8_t>(y + 3) + 3;
+  for (int x = 0; x < W; ++x) out[x] = 0;
+  for (int v = -3; v <= 3; ++v) {
+    const uint8_t* __restrict r = padded.ptr<uint8_t>(y + 3 + v) + 3;
+    for (int u = -3; u <= 3; ++u) {
+      if (u == 0 && v == 0) continue;
+      for (int x = 0; x < W; ++x) out[x] = (out[x] << 1) | (r[x + u] < centre[x] ? 1u : 0u);
+    }
+  }
+}
+
 }  // namespace
 
 namespace detail {
@@ -212,21 +238,12 @@ namespace detail {
 std::vector<uint64_t> census_7x7(const cv::Mat& grey) {
   const int W = grey.cols, H = grey.rows;
   std::vector<uint64_t> out(static_cast<size_t>(W) * H);
+  // Rows padded by 3 replicated pixels a side: the window's clamped border becomes plain reads, and each of
+  // the 48 neighbours is one pass over the row, which the compiler vectorises.
+  cv::Mat padded;
+  cv::copyMakeBorder(grey, padded, 3, 3, 3, 3, cv::BORDER_REPLICATE);
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-    for (int y = rows.start; y < rows.end; ++y) {
-      for (int x = 0; x < W; ++x) {
-        const uint8_t centre = grey.at<uint8_t>(y, x);
-        uint64_t bits = 0;
-        for (int v = -3; v <= 3; ++v) {
-          const uint8_t* r = grey.ptr<uint8_t>(std::clamp(y + v, 0, H - 1));
-          for (int u = -3; u <= 3; ++u) {
-            if (u == 0 && v == 0) continue;
-            bits = (bits << 1) | (r[std::clamp(x + u, 0, W - 1)] < centre ? 1u : 0u);
-          }
-        }
-        out[static_cast<size_t>(y) * W + x] = bits;
-      }
-    }
+    for (int y = rows.start; y < rows.end; ++y) census_row(padded, y, W, &out[static_cast<size_t>(y) * W]);
   });
   return out;
 }
@@ -295,18 +312,20 @@ GuidedRefinement refine_in_band(const cv::Mat& left, const cv::Mat& right, const
   // reference when a reference-returning call takes temporaries.
   const auto census_left = detail::census_7x7(left), census_right = detail::census_7x7(right);
   const auto& S = aggregated_costs(census_left, census_right, band, W, H, options);
-  for (int y = 0; y < H; ++y) {
-    float* d = out.disparity.ptr<float>(y);
-    uint8_t* m = out.refined.ptr<uint8_t>(y);
-    for (int x = 0; x < W; ++x) {
-      const size_t p = static_cast<size_t>(y) * W + x;
-      if (band.count[p] == 0) continue;
-      const float chosen = choose(&S[p * band.lanes], band.count[p], band.low[p], x, options.uniqueness);
-      if (std::isnan(chosen)) continue;
-      d[x] = chosen;
-      m[x] = 255;
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {  // rows are independent
+    for (int y = rows.start; y < rows.end; ++y) {
+      float* d = out.disparity.ptr<float>(y);
+      uint8_t* m = out.refined.ptr<uint8_t>(y);
+      for (int x = 0; x < W; ++x) {
+        const size_t p = static_cast<size_t>(y) * W + x;
+        if (band.count[p] == 0) continue;
+        const float chosen = choose(&S[p * band.lanes], band.count[p], band.low[p], x, options.uniqueness);
+        if (std::isnan(chosen)) continue;
+        d[x] = chosen;
+        m[x] = 255;
+      }
     }
-  }
+  });
   out.refined_pixels = cv::countNonZero(out.refined);
   return out;
 }

@@ -1,6 +1,7 @@
 // Band-limited semi-global refinement: its aggregated costs against a brute-force SGM written from the
 // textbook recursion over absolute disparities, and its result on a textured slanted plane with known
 // sub-pixel disparity, starting from an estimate several pixels off.
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -119,6 +120,26 @@ TEST(GuidedRefinement, CensusBitsAreDarkerNeighbours) {
   EXPECT_EQ(census[2 * 5 + 2], 1ull << 23);
   // (0, 0): its clamped window sees the 50 only at (v=2, u=3), the 41st neighbour: bit 7.
   EXPECT_EQ(census[0], 1ull << 7);
+}
+
+TEST(GuidedRefinement, CensusEqualsABruteForceOneOnARandomImage) {
+  cv::Mat grey(23, 37, CV_8UC1);  // narrower than the window's reach at the borders, no multiple of 16
+  cv::randu(grey, 0, 256);
+  grey(cv::Rect(5, 5, 8, 8)).setTo(77);  // equal neighbours: not darker
+  const auto census = detail::census_7x7(grey);
+  for (int y = 0; y < grey.rows; ++y) {
+    for (int x = 0; x < grey.cols; ++x) {
+      uint64_t bits = 0;
+      for (int v = -3; v <= 3; ++v) {
+        for (int u = -3; u <= 3; ++u) {
+          if (u == 0 && v == 0) continue;
+          const int yy = std::clamp(y + v, 0, grey.rows - 1), xx = std::clamp(x + u, 0, grey.cols - 1);
+          bits = (bits << 1) | (grey.at<uint8_t>(yy, xx) < grey.at<uint8_t>(y, x) ? 1u : 0u);
+        }
+      }
+      ASSERT_EQ(census[static_cast<size_t>(y) * grey.cols + x], bits) << x << ", " << y;
+    }
+  }
 }
 
 // A slanted plane d(x) = 6.3 + 0.02 x textured with smoothed noise: the right view samples the left at
