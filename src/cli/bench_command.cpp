@@ -2,6 +2,7 @@
 // on the same frames in the same process, so that a figure means something on a noisy machine.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -31,6 +32,7 @@
 
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/matchers/frame_pipeline.hpp"
+#include "mlg_stereo/matchers/scaled_matching.hpp"
 #endif
 #ifdef MLG_STEREO_HAVE_CUDA
 #include <c10/cuda/CUDACachingAllocator.h>
@@ -285,6 +287,8 @@ int64_t network_range(int max_disparity) {
 struct Timings {
   std::map<std::string, std::vector<double>> stages;
   std::vector<double> totals;
+  // What the network ran on, for the --flops pass: the matched size (0: the input's) and range in matched px.
+  int64_t matched_width = 0, matched_height = 0, matched_range = 0;
 };
 
 #ifdef MLG_STEREO_HAVE_OPENCV
@@ -309,6 +313,10 @@ Timings time_frames(const BenchSettings& s, const Case& c, const Pair& pair, con
     const auto start = Clock::now();
     const auto step = match_frame(*matcher, left, right, options);
     t.totals.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+    const cv::Size matched = matching_size(left.size(), step.match.scale);
+    t.matched_width = matched.width;
+    t.matched_height = matched.height;
+    t.matched_range = static_cast<int64_t>(std::ceil(step.match.max_disparity_used / step.match.scale_back - 1e-6));
     for (const auto& [stage, ms] : step.match.result.stage_ms) {
       if (stage == "match") continue;  // the sum of its parts below
       t.stages[stage.rfind("match/", 0) == 0 ? stage.substr(6) : stage].push_back(ms);
@@ -325,13 +333,24 @@ struct NetworkPass {
   RunSettings settings;
 };
 
+// matched: the size and range the frames' network ran at (Timings; 0: the input's size and range).
 NetworkPass network_pass(MlgStereo& model, const BenchSettings& s, const Case& c, const Pair& pair,
-                         const torch::Device& device) {
+                         const torch::Device& device, const Timings& matched = {}) {
   const auto precision = parse_precision(c.precision, device);
   prepare_for_inference(model, nullptr, device, precision);
   const auto dtype = storage_dtype(precision, device);
-  NetworkPass pass{pair.left.to(device, dtype), pair.right.to(device, dtype),
-                   RunSettings{c.iterations, network_range(s.options.max_disparity), false}};
+  auto left = pair.left, right = pair.right;
+  int range = s.options.max_disparity;
+  if (matched.matched_width > 0 && matched.matched_width != left.size(3)) {  // a reduced input_scale
+    const auto area = torch::nn::functional::InterpolateFuncOptions()
+                          .size(std::vector<int64_t>{matched.matched_height, matched.matched_width})
+                          .mode(torch::kArea);
+    left = torch::nn::functional::interpolate(left, area);
+    right = torch::nn::functional::interpolate(right, area);
+    range = static_cast<int>(matched.matched_range);
+  }
+  NetworkPass pass{left.to(device, dtype), right.to(device, dtype),
+                   RunSettings{c.iterations, network_range(range), false}};
   pass.settings.bf16_features = uses_cpu_autocast(precision, device);
   return pass;
 }
@@ -375,7 +394,7 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
   out.stages_ms["lgru_per_iteration"] = out.stages_ms["lgru_iterations"] / static_cast<double>(c.iterations);
   out.total_ms = median(t.totals);
   if (s.flops) {
-    const NetworkPass pass = network_pass(model, s, c, pair, device);
+    const NetworkPass pass = network_pass(model, s, c, pair, device, t);  // at the size the frames matched at
     torch::InferenceMode guard;
     out.stages_gflop = count_stage_gflop(model, pass.left, pass.right, pass.settings, device);
   }

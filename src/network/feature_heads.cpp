@@ -1,5 +1,7 @@
 #include "mlg_stereo/network/feature_heads.hpp"
 
+#include "mlg_stereo/network/ops/instance_norm.hpp"
+
 namespace nn = torch::nn;
 
 namespace mlg_stereo {
@@ -20,7 +22,7 @@ ImageHeadImpl::ImageHeadImpl(int64_t in, int64_t out) {
 }
 
 torch::Tensor ImageHeadImpl::forward(const torch::Tensor& x) {
-  return desc->forward(leaky(norm->forward(conv->forward(x))));
+  return desc->forward(leaky(instance_norm_2d(norm, conv->forward(x))));
 }
 
 ContextHeadImpl::ContextHeadImpl(int64_t in, int64_t hidden) {
@@ -45,8 +47,8 @@ StemImpl::StemImpl() {
 }
 
 torch::Tensor StemImpl::forward(const torch::Tensor& x) {
-  auto y = leaky(norm1->forward(conv1->forward(x)));
-  return torch::relu(norm2->forward(conv2->forward(y)));
+  auto y = leaky(instance_norm_2d(norm1, conv1->forward(x)));
+  return torch::relu(instance_norm_2d(norm2, conv2->forward(y)));
 }
 
 }  // namespace mlg_stereo

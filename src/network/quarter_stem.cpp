@@ -1,5 +1,7 @@
 #include "mlg_stereo/network/quarter_stem.hpp"
 
+#include "mlg_stereo/network/ops/instance_norm.hpp"
+
 namespace nn = torch::nn;
 
 namespace mlg_stereo {
@@ -24,9 +26,9 @@ QuarterStemImpl::QuarterStemImpl(int64_t channels, int64_t feature_dim) {
 }
 
 torch::Tensor QuarterStemImpl::forward(const torch::Tensor& feature, const torch::Tensor& stem2x) {
-  auto s = torch::leaky_relu(norm1->forward(conv1->forward(stem2x)), 0.01);
-  s = torch::relu(norm2->forward(conv2->forward(s)));  // B x C x H/4 x W/4
-  auto x = torch::leaky_relu(fuse_norm->forward(fuse->forward(torch::cat({feature, s}, 1))), 0.01);
+  auto s = torch::leaky_relu(instance_norm_2d(norm1, conv1->forward(stem2x)), 0.01);
+  s = torch::relu(instance_norm_2d(norm2, conv2->forward(s)));  // B x C x H/4 x W/4
+  auto x = torch::leaky_relu(instance_norm_2d(fuse_norm, fuse->forward(torch::cat({feature, s}, 1))), 0.01);
   return desc->forward(x);
 }
 
