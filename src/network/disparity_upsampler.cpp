@@ -34,7 +34,8 @@ torch::Tensor DisparityUpsamplerImpl::weights(const torch::Tensor& hidden, const
   TORCH_CHECK(up.sizes() == stem2x.sizes(), "DisparityUpsampler: stem2x ", stem2x.sizes(), " does not match ",
               up.sizes());
   auto fused = leaky(fuse_norm_(fuse_conv_(torch::cat({up, stem2x}, 1))));  // B x 64 x H/2 x W/2
-  return torch::softmax(apply_transposed_conv2d(weight_conv_, fused), 1);   // B x 9 x H x W
+  // fp32 for the softmax also where the convolution ran in bf16 (CPU autocast): weights that sum to 1 exactly.
+  return torch::softmax(apply_transposed_conv2d(weight_conv_, fused).to(torch::kFloat32), 1);  // B x 9 x H x W
 }
 
 torch::Tensor DisparityUpsamplerImpl::forward(const torch::Tensor& hidden, const torch::Tensor& disparity,

@@ -101,6 +101,14 @@ MgfnOutput MlgStereoImpl::extract_features(const torch::Tensor& l, const torch::
   return f;
 }
 
+torch::Tensor MlgStereoImpl::upsample_final(const LgruState& state, const torch::Tensor& disparity,
+                                           const torch::Tensor& stem2x, bool bf16) {
+  // The upsampler's three convolutions at the half and full size are the costliest of the stage (fp32 at
+  // 320x240: about 8 of its 12-15 ms); its BatchNorms, the mask's softmax and the weighted sum stay fp32.
+  const CpuBf16Autocast guard(bf16 && disparity.is_cpu() && disparity.scalar_type() == torch::kFloat32);
+  return recurrent_unit->upsample(state, disparity, stem2x);
+}
+
 MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::Tensor& right,
                                        const RunSettings& settings, StageTimer* timer) {
   validate_run_settings(settings);
@@ -143,7 +151,7 @@ MlgStereoOutput MlgStereoImpl::forward(const torch::Tensor& left, const torch::T
   }
   out.disparity = settings.training_outputs
                       ? out.iterations.back()
-                      : padding.unpad(recurrent_unit->upsample(state, disparity, features.stem2x));
+                      : padding.unpad(upsample_final(state, disparity, features.stem2x, settings.bf16_features));
   if (!settings.training_outputs) {
     // At 1/4 scale against the initial distribution, then bilinear to the input grid.
     auto conf = disparity_confidence(volume.initial_probability, disparity);

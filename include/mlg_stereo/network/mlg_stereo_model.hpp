@@ -36,7 +36,8 @@ struct RunSettings {
   double convergence_px = 0;
   // CPU inference: the feature network (backbone, fusion, heads) runs under bf16 autocast, its convolutions
   // and matrix products in bf16 through oneDNN; its outputs return to fp32 for the cost volumes and the
-  // iterations, where bf16 measured slower and disparities need fp32 (common/cpu_autocast.hpp).
+  // iterations, where bf16 measured slower and disparities need fp32 (common/cpu_autocast.hpp). The final
+  // upsampler's convolutions run in bf16 too (its mask's softmax and the weighted sum in fp32).
   bool bf16_features = false;
 };
 
@@ -81,6 +82,10 @@ class MlgStereoImpl : public torch::nn::Module {
  private:
   // The padded images' features, in fp32 whether or not `bf16` ran them under CPU autocast.
   MgfnOutput extract_features(const torch::Tensor& left, const torch::Tensor& right, bool bf16, StageTimer* timer);
+  // The final disparity at the input's (padded) size, the upsampler's convolutions under CPU bf16 autocast when
+  // `bf16`: B x 1 x H x W.
+  torch::Tensor upsample_final(const LgruState& state, const torch::Tensor& disparity, const torch::Tensor& stem2x,
+                               bool bf16);
 
   ModelConfig config_;
 };

@@ -6,6 +6,8 @@
 
 #include <torch/torch.h>
 
+#include "mlg_stereo/common/compute_options.hpp"
+#include "mlg_stereo/common/cpu_autocast.hpp"
 #include "mlg_stereo/network/context_upsample.hpp"
 #include "mlg_stereo/network/disparity_upsampler.hpp"
 #include "mlg_stereo/network/local_global_recurrent_unit.hpp"
@@ -78,6 +80,32 @@ TEST(LgruUpsampling, LgruUpsampleOfConstantIsFourTimesConstant) {
                            torch::randn({1, DisparityUpsamplerImpl::kStemChannels, 12, 16}));
   ASSERT_EQ(up.sizes(), (std::vector<int64_t>{1, 1, 24, 32}));
   expect_constant_times_four(up, c);
+}
+
+// Under the CPU's bf16 autocast (what RunSettings::bf16_features gives the final upsampling) the convolutions
+// run in bf16 but the mask's softmax stays fp32: a constant still comes out as 4c to fp32 rounding, and a
+// varied disparity within a small fraction of a pixel of the fp32 result.
+TEST(LgruUpsampling, UpsamplerUnderBf16AutocastKeepsItsWeightsExactAndStaysCloseToFp32) {
+  if (!cpu_runs_bf16()) GTEST_SKIP() << "this CPU has no AVX512-BF16 (or libtorch no oneDNN): bf16 not compared";
+  torch::manual_seed(5);
+  DisparityUpsampler upsampler(32);
+  upsampler->eval();
+  torch::InferenceMode guard;
+  const auto hidden = torch::randn({1, 32, 12, 16});
+  const auto stem2x = torch::randn({1, DisparityUpsamplerImpl::kStemChannels, 24, 32});
+  const auto varied = torch::rand({1, 1, 12, 16}) * 16.0;  // up to 64 px at the full size
+  const auto fp32 = upsampler(hidden, varied, stem2x);
+  torch::Tensor bf16, constant;
+  {
+    const CpuBf16Autocast autocast(true);
+    bf16 = upsampler(hidden, varied, stem2x);
+    constant = upsampler(hidden, torch::full({1, 1, 12, 16}, 2.5), stem2x);
+  }
+  EXPECT_EQ(bf16.scalar_type(), torch::kFloat32);
+  expect_constant_times_four(constant, 2.5);
+  const double mean = (bf16 - fp32).abs().mean().item<double>();
+  EXPECT_LT(mean, 0.05) << "mean |d_bf16 - d_fp32| px";
+  EXPECT_GT(mean, 0.0) << "the convolutions did not run in bf16";
 }
 
 TEST(LgruUpsampling, RejectsMismatchedStem) {
