@@ -1,5 +1,6 @@
 #include "mlg_stereo/network/gapc_patch_embedding.hpp"
 
+#include "mlg_stereo/network/ops/patch_embedding_kernel.hpp"
 #include "mlg_stereo/network/positional_encoding.hpp"
 
 namespace F = torch::nn::functional;
@@ -51,6 +52,7 @@ torch::Tensor GapcPatchEmbeddingImpl::forward(const torch::Tensor& sequences) {
 // sequences of 8 channels, and the last LayerNorm then reads its channels contiguously (16384 pixels of
 // the tiny model: 112 -> 71 ms).
 torch::Tensor GapcPatchEmbeddingImpl::forward_columns(const torch::Tensor& columns) {
+  if (patch_embedding_kernel_applies(*this, columns)) return fused_patch_embedding(*this, columns);
   const auto n = columns.size(2);
   const auto pad = (patch_stride - columns.size(1) % patch_stride) % patch_stride;
   auto x = columns.unsqueeze(0);  // 1 x G x Z x n
