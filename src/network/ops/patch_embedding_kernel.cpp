@@ -11,6 +11,11 @@
 #include "mlg_stereo/network/ops/cpu_features.hpp"
 #include "mlg_stereo/network/positional_encoding.hpp"
 
+// The 64-byte vectors below never cross an interface (internal functions, inlined into the clones): the ABI
+// note GCC gives for them in the clones without AVX-512 (-Wpsabi, also at the end of the file, for the clones'
+// dispatch) does not apply. Off for this file.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 namespace mlg_stereo {
 namespace {
 
@@ -43,10 +48,6 @@ struct Embedding {
 typedef float Lanes __attribute__((vector_size(kLanes * sizeof(float))));
 typedef float UnalignedLanes __attribute__((vector_size(kLanes * sizeof(float)), aligned(4)));
 
-// Internal and inlined into the clones below: the ABI of passing a 64-byte vector (-Wpsabi, which GCC notes in
-// the clones without AVX-512) never applies.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wpsabi"
 inline Lanes load(const float* p) { return *reinterpret_cast<const UnalignedLanes*>(p); }
 inline void store(float* p, Lanes v) { *reinterpret_cast<UnalignedLanes*>(p) = v; }
 inline Lanes splat(float v) { return Lanes{} + v; }
@@ -130,8 +131,6 @@ void token(const Embedding& e, const float* x, int64_t t, float* v, float* h, fl
     store(out + j * kLanes, (load(out + j * kLanes) - mean) * inverse * e.gamma[j] + e.beta[j]);
   }
 }
-
-#pragma GCC diagnostic pop
 
 Embedding describe(const GapcPatchEmbeddingImpl& m, int64_t z) {
   Embedding e;
