@@ -11,7 +11,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "mlg_stereo/network/ops/cpu_features.hpp"
+#include "mlg_stereo/common/cpu_isa.hpp"
 
 #if MLG_AVX2_KERNELS
 #include <immintrin.h>

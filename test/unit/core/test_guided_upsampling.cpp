@@ -14,7 +14,7 @@
 
 #include "mlg_stereo/matchers/disparity_stages.hpp"
 #include "mlg_stereo/matchers/guided_upsampling.hpp"
-#include "mlg_stereo/network/ops/cpu_features.hpp"
+#include "mlg_stereo/common/cpu_isa.hpp"
 
 namespace mlg_stereo {
 namespace {
