@@ -96,7 +96,7 @@ cv::Mat flat_windows(const cv::Mat& disparity, const GuidedUpsamplingOptions& o)
 
 #if MLG_AVX2_KERNELS
 // One output row's matched rows and taps, for the vectorised pass.
-struct FlatRow {
+struct RowTaps {
   const uint8_t* guide = nullptr;  // the output row of the full-size guide
   int cols = 0, small_cols = 0, taps = 0;
   std::array<const float*, kMaxTaps> d{}, c{};  // matched rows of disparity and confidence (c[0] null: none)
@@ -111,6 +111,11 @@ struct FlatRow {
 // reports at every inlined call: a false positive of the headers, silenced here only.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+// Lane i: row[base + rel_i], from the pixels valid marks (the rest read as 0 and are never picked).
+MLG_AVX512 inline __m512 load16(const float* row, int base, __mmask16 valid, __m512i rel) {
+  return _mm512_permutexvar_ps(rel, _mm512_maskz_loadu_ps(valid, row + base));
+}
+
 // 16 output pixels at a time, each as the portable loop's edge case computes it (which, where the window is one
 // surface without holes, is its single-surface average too): the candidates' weights, the best-weighted
 // candidate's disparity, then the sums over the candidates on its surface, in the same order and with explicit
@@ -119,12 +124,7 @@ struct FlatRow {
 // 16 consecutive matched pixels per tap (the output is at least the matched size), so a load and a permutation
 // replace a gather; the range weight is a gather from its table. Returns how many leading pixels of the row
 // it wrote (a multiple of 16).
-// Lane i: row[base + rel_i], from the pixels valid marks (the rest read as 0 and are never picked).
-MLG_AVX512 inline __m512 load16(const float* row, int base, __mmask16 valid, __m512i rel) {
-  return _mm512_permutexvar_ps(rel, _mm512_maskz_loadu_ps(valid, row + base));
-}
-
-MLG_AVX512 int average16(const FlatRow& r, float same_surface) {
+MLG_AVX512 int average16(const RowTaps& r, float same_surface) {
   constexpr int exact = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
   const int end = r.cols / 16 * 16;
   const bool with_confidence = r.c[0] != nullptr;
@@ -275,7 +275,7 @@ class RowUpsampler {
                  const std::array<const float*, kMaxTaps>& c_rows, float* d_out, float* c_out) const {
 #if MLG_AVX2_KERNELS
     if (!vectorised_) return 0;
-    FlatRow r;
+    RowTaps r;
     r.guide = guide_.ptr<uint8_t>(y);
     r.cols = guide_.cols;
     r.small_cols = disparity_.cols;
