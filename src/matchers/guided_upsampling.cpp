@@ -23,21 +23,21 @@ namespace {
 constexpr int kMaxRadius = 3;
 constexpr int kMaxTaps = 2 * kMaxRadius + 1;
 
-// Along one axis: for each output coordinate, the matched coordinates of its taps and their spatial weights.
+// Along one axis: for each output coordinate, the matched coordinates of its taps and their spatial weights,
+// by tap, then coordinate (index[k][x]): the layout the vectorised pass loads 16 coordinates at a time from.
 struct AxisTaps {
   std::vector<int> nearest;  // the matched coordinate nearest neighbour takes (as cv::resize's INTER_NEAREST)
-  std::vector<std::array<int, kMaxTaps>> index;
-  std::vector<std::array<float, kMaxTaps>> weight;
-  // The same by tap, then coordinate: what the vectorised pass loads 16 coordinates at a time from.
-  std::array<std::vector<int32_t>, kMaxTaps> index_by_tap;
-  std::array<std::vector<float>, kMaxTaps> weight_by_tap;
+  std::array<std::vector<int32_t>, kMaxTaps> index;
+  std::array<std::vector<float>, kMaxTaps> weight;
 };
 
 AxisTaps axis_taps(int out_size, int small_size, int radius, double sigma) {
   AxisTaps taps;
   taps.nearest.resize(out_size);
-  taps.index.resize(out_size);
-  taps.weight.resize(out_size);
+  for (int k = 0; k < 2 * radius + 1; ++k) {
+    taps.index[k].resize(out_size);
+    taps.weight[k].resize(out_size);
+  }
   const double step = static_cast<double>(small_size) / out_size;
   for (int x = 0; x < out_size; ++x) {
     const double u = (x + 0.5) * step - 0.5;  // pixel centres line up, as cv::resize's
@@ -45,18 +45,10 @@ AxisTaps axis_taps(int out_size, int small_size, int radius, double sigma) {
     taps.nearest[x] = std::min(static_cast<int>(std::floor(x * step)), small_size - 1);
     for (int k = 0; k < 2 * radius + 1; ++k) {
       const int i = centre - radius + k;
-      taps.index[x][k] = std::clamp(i, 0, small_size - 1);
+      taps.index[k][x] = std::clamp(i, 0, small_size - 1);
       // A tap clamped onto the border is the border pixel again: weigh it by where it truly is.
       const double d = i < 0 || i >= small_size ? radius + 1.0 : i - u;
-      taps.weight[x][k] = static_cast<float>(std::exp(-d * d / (2 * sigma * sigma)));
-    }
-  }
-  for (int k = 0; k < 2 * radius + 1; ++k) {
-    taps.index_by_tap[k].resize(out_size);
-    taps.weight_by_tap[k].resize(out_size);
-    for (int x = 0; x < out_size; ++x) {
-      taps.index_by_tap[k][x] = taps.index[x][k];
-      taps.weight_by_tap[k][x] = taps.weight[x][k];
+      taps.weight[k][x] = static_cast<float>(std::exp(-d * d / (2 * sigma * sigma)));
     }
   }
   return taps;
@@ -136,10 +128,10 @@ MLG_AVX512 int average16(const RowTaps& r, float same_surface) {
     std::array<int, kMaxTaps> base;
     std::array<__mmask16, kMaxTaps> valid;  // the matched pixels from base that lie inside the row
     for (int kx = 0; kx < r.taps; ++kx) {
-      const int32_t* index = r.xs->index_by_tap[kx].data() + x0;
+      const int32_t* index = r.xs->index[kx].data() + x0;
       base[kx] = index[0];
       rel[kx] = _mm512_sub_epi32(_mm512_loadu_si512(index), _mm512_set1_epi32(base[kx]));
-      wx[kx] = _mm512_loadu_ps(r.xs->weight_by_tap[kx].data() + x0);
+      wx[kx] = _mm512_loadu_ps(r.xs->weight[kx].data() + x0);
       valid[kx] = static_cast<__mmask16>((1u << std::min(16, r.small_cols - base[kx])) - 1);
     }
     // The candidates' weights and disparities; the best-weighted one (the first of equals) among the estimates.
@@ -206,13 +198,13 @@ class RowUpsampler {
     std::array<const float*, kMaxTaps> d_rows{}, c_rows{};
     std::array<const uint8_t*, kMaxTaps> s_rows{};
     for (int ky = 0; ky < taps_; ++ky) {
-      const int j = ys_.index[y][ky];
+      const int j = ys_.index[ky][y];
       d_rows[ky] = disparity_.ptr<float>(j);
       s_rows[ky] = guide_small_.ptr<uint8_t>(j);
       if (with_confidence) c_rows[ky] = confidence_.ptr<float>(j);
     }
     const float* nearest_row = disparity_.ptr<float>(ys_.nearest[y]);
-    const uint8_t* flat_row = flat_.ptr<uint8_t>(ys_.index[y][taps_ / 2]);
+    const uint8_t* flat_row = flat_.ptr<uint8_t>(ys_.index[taps_ / 2][y]);
     const int vectorised_until = vectorised(y, d_rows, c_rows, d_out, c_out);
     std::array<float, kMaxTaps * kMaxTaps> cand_d, cand_c, cand_w;
     for (int x = 0; x < guide_.cols; ++x) {
@@ -224,13 +216,13 @@ class RowUpsampler {
       }
       if (x < vectorised_until) continue;  // already averaged, to the bit as below
       const int g = g_row[x];
-      if (flat_row[xs_.index[x][taps_ / 2]]) {  // one surface, no hole: every candidate counts
+      if (flat_row[xs_.index[taps_ / 2][x]]) {  // one surface, no hole: every candidate counts
         float sum_w = 0, sum_d = 0, sum_c = 0;
         for (int ky = 0; ky < taps_; ++ky) {
-          const float wy = ys_.weight[y][ky];
+          const float wy = ys_.weight[ky][y];
           for (int kx = 0; kx < taps_; ++kx) {
-            const int i = xs_.index[x][kx];
-            const float w = wy * xs_.weight[x][kx] * range_weight_[std::abs(g - s_rows[ky][i])];
+            const int i = xs_.index[kx][x];
+            const float w = wy * xs_.weight[kx][x] * range_weight_[std::abs(g - s_rows[ky][i])];
             sum_w += w;
             sum_d += w * d_rows[ky][i];
             if (c_out) sum_c += w * c_rows[ky][i];
@@ -242,12 +234,12 @@ class RowUpsampler {
       }
       int n = 0, best = 0;
       for (int ky = 0; ky < taps_; ++ky) {
-        const float wy = ys_.weight[y][ky];
+        const float wy = ys_.weight[ky][y];
         for (int kx = 0; kx < taps_; ++kx) {
-          const int i = xs_.index[x][kx];
+          const int i = xs_.index[kx][x];
           const float d = d_rows[ky][i];
           if (std::isnan(d)) continue;
-          const float w = wy * xs_.weight[x][kx] * range_weight_[std::abs(g - s_rows[ky][i])];
+          const float w = wy * xs_.weight[kx][x] * range_weight_[std::abs(g - s_rows[ky][i])];
           cand_d[n] = d;
           cand_w[n] = w;
           if (c_out) cand_c[n] = c_rows[ky][i];
@@ -283,8 +275,8 @@ class RowUpsampler {
     for (int ky = 0; ky < taps_; ++ky) {
       r.d[ky] = d_rows[ky];
       r.c[ky] = c_rows[ky];
-      r.s[ky] = guide_small32_.ptr<int32_t>(ys_.index[y][ky]);
-      r.wy[ky] = ys_.weight[y][ky];
+      r.s[ky] = guide_small32_.ptr<int32_t>(ys_.index[ky][y]);
+      r.wy[ky] = ys_.weight[ky][y];
     }
     r.xs = &xs_;
     r.range = range_weight_.data();

@@ -189,10 +189,9 @@ bool patch_embedding_kernel_applies(const GapcPatchEmbeddingImpl& m, const torch
     tensors.insert(tensors.end(), {conv->weight, conv->bias});
   }
   if (!m.norm->options.elementwise_affine()) return false;
-  for (const auto& t : tensors) {
-    if (t.scalar_type() == torch::kFloat32 && &t != &tensors.front() && !t.is_contiguous()) return false;
-  }
-  return cpu_float_inference(tensors);
+  // The parameters are read as raw arrays; the columns through their strides.
+  const bool contiguous = std::all_of(tensors.begin() + 1, tensors.end(), [](const auto& t) { return t.is_contiguous(); });
+  return contiguous && cpu_float_inference(tensors);
 }
 
 torch::Tensor fused_patch_embedding(const GapcPatchEmbeddingImpl& m, const torch::Tensor& columns) {
