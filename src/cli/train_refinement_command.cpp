@@ -15,8 +15,10 @@
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/pfm.hpp"
 #include "mlg_stereo/io/stereo_datasets.hpp"
-#include "mlg_stereo/matchers/learned_refinement.hpp"
+#include "mlg_stereo/matchers/disparity_stages.hpp"
 #include "mlg_stereo/matchers/frame_pipeline.hpp"
+#include "mlg_stereo/matchers/learned_refinement.hpp"
+#include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/training/refinement_trainer.hpp"
@@ -44,6 +46,7 @@ const cli::ArgParser& parser() {
       {"crop", "N", "square crop side, px (default 128)"},
       {"channels", "N", "channels of the refinement's convolutions (default 32)"},
       {"fold", "N", "pixels per side folded into channels before the convolutions, 1..8 (default 2)"},
+      {"sgbm-input", "", "the SGBM fusion's disparity as two more inputs of the refinement (issue 35)"},
       {"lr", "X", "peak learning rate of the one-cycle schedule (default 1e-3)"},
       {"self-weight", "X", "weight of the photometric term on --unlabelled pairs (default 20)"},
       {"seed", "N", "seed for weights and crops (default 0)"},
@@ -69,6 +72,7 @@ RefinementTrainerOptions options_from_args(const cli::ParsedArgs& a) {
   o.crop = a.int_value("crop", 128, 16, 4096);
   o.network.channels = a.int_value("channels", 32, 1, 1024);
   o.network.fold = a.int_value("fold", 2, 1, 8);
+  o.network.sgbm_input = a.flag("sgbm-input");
   o.learning_rate = a.double_value("lr", 1e-3);
   if (!(o.learning_rate > 0)) throw ValueError("--lr must be > 0, got " + a.value("lr"));
   o.self_weight = a.double_value("self-weight", 20);
@@ -95,14 +99,26 @@ cv::Mat estimate_of(StereoMatcher& matcher, const StereoDatasetEntry& entry, con
   return match.result.disparity;
 }
 
-std::vector<RefinementSample> load_pairs(StereoMatcher& matcher, const std::vector<StereoDatasetEntry>& entries,
-                                         bool labelled, const std::string& cache_dir, size_t* counter) {
+// The SGBM disparity the fusion stage computes for the pair at full size (the only size trained on), cached.
+cv::Mat sgbm_of(StereoMatcher& sgbm, const StereoDatasetEntry& entry, const StereoDatasetSample& pair,
+                const std::string& cache) {
+  if (fs::exists(cache)) return read_pfm(cache);
+  const cv::Mat d = fusion_sgbm_disparity(sgbm, to_grey8(pair.left), to_grey8(pair.right),
+                                          evaluation_disparity_range(entry, pair.left.cols));
+  write_pfm(cache, d);
+  return d;
+}
+
+// sgbm: the fusion's SGBM where the refinement reads it, else null.
+std::vector<RefinementSample> load_pairs(StereoMatcher& matcher, StereoMatcher* sgbm,
+                                         const std::vector<StereoDatasetEntry>& entries, bool labelled,
+                                         const std::string& cache_dir, size_t* counter) {
   std::vector<RefinementSample> out;
   for (const auto& entry : entries) {
     const auto pair = read_stereo_sample(entry);
     std::ostringstream cache;
-    cache << cache_dir << "/" << std::setw(5) << std::setfill('0') << (*counter)++ << ".pfm";
-    const auto estimate = estimate_of(matcher, entry, pair, cache.str());
+    cache << cache_dir << "/" << std::setw(5) << std::setfill('0') << (*counter)++;
+    const auto estimate = estimate_of(matcher, entry, pair, cache.str() + ".pfm");
     if (estimate.empty()) continue;
     RefinementSample s;
     s.name = entry.left;
@@ -110,6 +126,7 @@ std::vector<RefinementSample> load_pairs(StereoMatcher& matcher, const std::vect
     s.right = unit_grey_tensor(to_grey8(pair.right));
     s.estimate = finite_or_zero(disparity_tensor(estimate));
     if (labelled) s.truth = finite_or_zero(disparity_tensor(pair.disparity));
+    if (sgbm) s.sgbm = disparity_tensor(sgbm_of(*sgbm, entry, pair, cache.str() + "_sgbm.pfm"));
     out.push_back(std::move(s));
   }
   return out;
@@ -136,14 +153,21 @@ int run(const cli::ParsedArgs& a) {
   MatcherSpec spec;
   spec.model = a.value("model");
   auto matcher = create_matcher(spec);
+  std::unique_ptr<StereoMatcher> sgbm;
+  if (options.network.sgbm_input) {
+    MatcherSpec sgbm_spec;
+    sgbm_spec.backend = "sgbm";
+    sgbm_spec.sgbm_preset = spec.fusion_sgbm_preset;
+    sgbm = create_sgbm_matcher(sgbm_spec);
+  }
   size_t counter = 0;
   std::vector<RefinementSample> labelled, unlabelled;
   for (const auto& d : a.values("dataset")) {
-    auto more = load_pairs(*matcher, DatasetSamples::from_spec(d, 0).entries(), true, output + "/estimates", &counter);
+    auto more = load_pairs(*matcher, sgbm.get(), DatasetSamples::from_spec(d, 0).entries(), true, output + "/estimates", &counter);
     std::move(more.begin(), more.end(), std::back_inserter(labelled));
   }
   if (!a.values("unlabelled").empty()) {
-    unlabelled = load_pairs(*matcher, UnlabelledSamples(a.values("unlabelled"), 0).entries(), false,
+    unlabelled = load_pairs(*matcher, sgbm.get(), UnlabelledSamples(a.values("unlabelled"), 0).entries(), false,
                             output + "/estimates", &counter);
   }
   matcher.reset();

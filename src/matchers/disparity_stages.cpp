@@ -38,10 +38,8 @@ class SgbmFusionStage : public DisparityStage {
       spec.sgbm_preset = preset_;
       sgbm_ = create_sgbm_matcher(spec);
     }
-    MatchOptions range;
-    range.max_disparity = std::max(1, frame.max_disparity);
-    const cv::Mat sgbm = sgbm_->match(frame.grey_left, frame.grey_right, range).disparity;
-    frame.disparity = fuse_with_sgbm(frame.grey_left, frame.grey_right, frame.disparity, sgbm).disparity;
+    frame.sgbm = fusion_sgbm_disparity(*sgbm_, frame.grey_left, frame.grey_right, frame.max_disparity);
+    frame.disparity = fuse_with_sgbm(frame.grey_left, frame.grey_right, frame.disparity, frame.sgbm).disparity;
   }
 
  private:
@@ -71,6 +69,7 @@ class UpsamplingStage : public DisparityStage {
     if (scale_back != 1.0) frame.disparity *= scale_back;  // NaN stays NaN
     frame.max_disparity = static_cast<int>(std::ceil(frame.max_disparity * scale_back));
     frame.grey_left = grey_left;
+    frame.sgbm.release();  // at the matched size: a later fusion makes the input's
     frame.grey_right = keep_right_view_ ? to_grey8(frame.input_right) : cv::Mat();  // empty: nothing reads it
   }
 
@@ -89,6 +88,13 @@ class EarlyUpsamplingStage : public UpsamplingStage {
 std::shared_ptr<DisparityStage> early_upsampling_stage() { return std::make_shared<EarlyUpsamplingStage>(); }
 
 }  // namespace
+
+cv::Mat fusion_sgbm_disparity(StereoMatcher& sgbm, const cv::Mat& grey_left, const cv::Mat& grey_right,
+                              int max_disparity) {
+  MatchOptions range;
+  range.max_disparity = std::max(1, max_disparity);
+  return sgbm.match(grey_left, grey_right, range).disparity;
+}
 
 std::shared_ptr<DisparityStage> band_refinement_stage() { return std::make_shared<BandRefinementStage>(); }
 std::shared_ptr<DisparityStage> sgbm_fusion_stage(const std::string& sgbm_preset) {

@@ -158,6 +158,7 @@ std::string refinement_options_to_json(const FullResolutionRefinementOptions& op
   j["fold"] = options.fold;
   j["max_offset"] = options.max_offset;
   j["max_residual"] = options.max_residual;
+  if (options.sgbm_input) j["sgbm_input"] = true;  // absent: the files written before the key read the same
   return dump_json(j, 2);
 }
 
@@ -169,6 +170,7 @@ FullResolutionRefinementOptions refinement_options_from_json(const std::string& 
     o.fold = j.at("fold").as_int();
     o.max_offset = j.at("max_offset").as_int();
     o.max_residual = j.at("max_residual").as_number();
+    o.sgbm_input = j.bool_or("sgbm_input", false);
   } catch (const std::exception& e) {
     throw std::runtime_error(where + ": full-resolution refinement options: " + e.what());
   }
@@ -181,6 +183,10 @@ FullResolutionRefinementOptions refinement_options_from_json(const std::string& 
 }
 
 int64_t refinement_feature_channels(int64_t max_offset) { return 2 * max_offset + 4; }
+
+int64_t refinement_input_channels(const FullResolutionRefinementOptions& options) {
+  return refinement_feature_channels(options.max_offset) + (options.sgbm_input ? 2 : 0);
+}
 
 torch::Tensor refinement_features(const torch::Tensor& left, const torch::Tensor& right, const torch::Tensor& disparity,
                                   int64_t max_offset) {
@@ -199,21 +205,42 @@ torch::Tensor refinement_features(const torch::Tensor& left, const torch::Tensor
   return torch::cat(channels, 1);  // B x (2 * max_offset + 4) x H x W
 }
 
+torch::Tensor sgbm_features(const torch::Tensor& disparity, const torch::Tensor& sgbm) {
+  if (!sgbm.defined()) return torch::zeros({disparity.size(0), 2, disparity.size(2), disparity.size(3)},
+                                           disparity.options());
+  if (!sgbm.sizes().equals(disparity.sizes())) {
+    throw std::invalid_argument("full-resolution refinement: sgbm must be the disparity's " + described(disparity) +
+                                ", got " + described(sgbm));
+  }
+  const auto answered = torch::isfinite(sgbm);
+  const auto offset = torch::where(answered, ((sgbm - disparity).clamp(-8, 8) / 8.0).to(disparity.scalar_type()),
+                                   torch::zeros_like(disparity));
+  return torch::cat({answered.to(disparity.scalar_type()), offset}, 1);  // B x 2 x H x W
+}
+
+torch::Tensor refinement_input_features(const FullResolutionRefinementOptions& options, const torch::Tensor& left,
+                                        const torch::Tensor& right, const torch::Tensor& disparity,
+                                        const torch::Tensor& sgbm) {
+  auto features = refinement_features(left, right, disparity, options.max_offset);
+  if (!options.sgbm_input) return features;
+  return torch::cat({features, sgbm_features(disparity, sgbm)}, 1);  // B x refinement_input_channels x H x W
+}
+
 FullResolutionRefinementImpl::FullResolutionRefinementImpl(const FullResolutionRefinementOptions& options)
     : options_(options) {
   const auto c = options.channels;
   const auto cells = options.fold * options.fold;
   input_ = register_module(
-      "inp", nn::Conv2d(nn::Conv2dOptions(refinement_feature_channels(options.max_offset) * cells, c, 3).padding(1)));
+      "inp", nn::Conv2d(nn::Conv2dOptions(refinement_input_channels(options) * cells, c, 3).padding(1)));
   blocks_ = register_module("blocks", nn::ModuleList());
   for (const auto d : kDilations) blocks_->push_back(nn::Conv2d(nn::Conv2dOptions(c, c, 3).padding(d).dilation(d)));
   output_ = register_module("out", nn::Conv2d(nn::Conv2dOptions(c, cells, 3).padding(1)));
 }
 
 torch::Tensor FullResolutionRefinementImpl::residual(const torch::Tensor& features) {
-  if (features.dim() != 4 || features.size(1) != refinement_feature_channels(options_.max_offset)) {
+  if (features.dim() != 4 || features.size(1) != refinement_input_channels(options_)) {
     throw std::invalid_argument("full-resolution refinement: features must be B x " +
-                                std::to_string(refinement_feature_channels(options_.max_offset)) + " x H x W, got " +
+                                std::to_string(refinement_input_channels(options_)) + " x H x W, got " +
                                 described(features));
   }
   const auto u = options_.fold;
@@ -236,8 +263,8 @@ torch::Tensor FullResolutionRefinementImpl::residual(const torch::Tensor& featur
 }
 
 torch::Tensor FullResolutionRefinementImpl::forward(const torch::Tensor& left, const torch::Tensor& right,
-                                                    const torch::Tensor& disparity) {
-  return disparity + residual(refinement_features(left, right, disparity, options_.max_offset));
+                                                    const torch::Tensor& disparity, const torch::Tensor& sgbm) {
+  return disparity + residual(refinement_input_features(options_, left, right, disparity, sgbm));
 }
 
 }  // namespace mlg_stereo

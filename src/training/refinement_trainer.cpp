@@ -36,9 +36,11 @@ void check_sample(const RefinementSample& s, bool labelled) {
   const auto ok = [&](const torch::Tensor& t) {
     return t.defined() && t.dim() == 4 && t.size(0) == 1 && t.size(1) == 1 && t.sizes().equals(s.left.sizes());
   };
-  if (!ok(s.left) || !ok(s.right) || !ok(s.estimate) || (labelled && !ok(s.truth))) {
+  if (!ok(s.left) || !ok(s.right) || !ok(s.estimate) || (labelled && !ok(s.truth)) ||
+      (s.sgbm.defined() && !ok(s.sgbm))) {
     throw std::invalid_argument("refinement training pair '" + s.name + "': left, right, estimate" +
-                                (labelled ? ", truth" : "") + " must be 1 x 1 x H x W of one size");
+                                (labelled ? ", truth" : "") + (s.sgbm.defined() ? ", sgbm" : "") +
+                                " must be 1 x 1 x H x W of one size");
   }
 }
 
@@ -104,7 +106,7 @@ RefinementTrainer::Prepared RefinementTrainer::prepare(const RefinementSample& s
   check_sample(s, labelled);
   torch::NoGradGuard no_grad;
   Prepared p;
-  p.features = refinement_features(s.left, s.right, s.estimate, options_.network.max_offset);  // 1 x C x H x W
+  p.features = refinement_input_features(options_.network, s.left, s.right, s.estimate, s.sgbm);  // 1 x C x H x W
   p.estimate = s.estimate;
   p.left = s.left;
   p.right = s.right;

@@ -23,6 +23,7 @@ struct StageFrame {
   cv::Mat disparity;              // CV_32FC1, px of that resolution, NaN = no estimate
   cv::Mat confidence;             // CV_32FC1 in [0, 1] of that size, or empty
   int max_disparity = 0;          // the searched range, px of that resolution
+  cv::Mat sgbm;                   // CV_32FC1: SGBM's disparity where the fusion ran at this resolution, else empty
   cv::Mat input_left, input_right;  // the input images (any type match() takes), for upsampling_to_input
 };
 
@@ -40,7 +41,7 @@ class DisparityStage {
 // Semi-global matching in a band of options.refinement_radius px around the estimate (guided_refinement.hpp).
 std::shared_ptr<DisparityStage> band_refinement_stage();
 // SGBM (the named preset, matchers/sgbm_matcher.hpp) at the frame's range, fused where its census cost is
-// clearly lower (sgbm_fusion.hpp); options.sgbm_fusion.
+// clearly lower (sgbm_fusion.hpp) and kept in frame.sgbm for the learned refinement; options.sgbm_fusion.
 std::shared_ptr<DisparityStage> sgbm_fusion_stage(const std::string& sgbm_preset);
 // Disparity and confidence to the input's size, the disparity times input width / matched width; the left
 // grey view becomes the input's, the right one is left empty (nothing after the last stage reads it; the
@@ -56,6 +57,11 @@ DisparityStages standard_stages(std::shared_ptr<DisparityStage> learned_refineme
                                 const std::string& sgbm_preset = "opencv");
 // A backend whose output is final at its resolution (SGBM): upsampling only.
 DisparityStages upsampling_only_stages();
+
+// The SGBM disparity the fusion stage uses: `sgbm` (the fusion's preset) on the grey views at max_disparity
+// (px, >= 1), NaN where it gives none. Shared with the refinement's trainer so that both see the same values.
+cv::Mat fusion_sgbm_disparity(StereoMatcher& sgbm, const cv::Mat& grey_left, const cv::Mat& grey_right,
+                              int max_disparity);
 
 // Runs each enabled stage in order; each one's wall time goes to (*stage_ms)[name].
 void run_stages(const DisparityStages& stages, StageFrame& frame, const MatchOptions& options,

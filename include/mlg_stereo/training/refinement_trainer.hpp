@@ -22,6 +22,7 @@ struct RefinementSample {
   torch::Tensor left, right;  // 1 x 1 x H x W grey in [0, 1]
   torch::Tensor estimate;     // 1 x 1 x H x W px, finite: what the refinement starts from
   torch::Tensor truth;        // 1 x 1 x H x W px, 0 where unknown; undefined for a pair without ground truth
+  torch::Tensor sgbm;         // 1 x 1 x H x W px, NaN = no answer: the fusion's SGBM (read with sgbm_input)
 };
 
 struct RefinementTrainerOptions {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "mlg_stereo/matchers/disparity_stages.hpp"
 #include "mlg_stereo/matchers/frame_pipeline.hpp"
 #include "mlg_stereo/matchers/learned_refinement.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
@@ -64,6 +65,54 @@ TEST(LearnedRefinement, InputTensorsFromOpenCvImages) {
   EXPECT_EQ(z[0][0][1][1].item<float>(), 0.0f);
   EXPECT_EQ(torch::isfinite(z).all().item<bool>(), true);
   EXPECT_FLOAT_EQ(z.sum().item<float>(), 5 * 2.5f);
+}
+
+// The SGBM fusion keeps its SGBM disparity in the frame (the learned refinement's input), the one
+// fusion_sgbm_disparity gives, and the refinement that takes it reads it there.
+class SgbmRecorder : public DisparityStage {
+ public:
+  std::string name() const override { return kLearnedRefinementStage; }
+  bool enabled(const MatchOptions&) const override { return true; }
+  void apply(StageFrame& frame, const MatchOptions&) override { seen = frame.sgbm.clone(); }
+  cv::Mat seen;
+};
+
+TEST(LearnedRefinement, ReadsTheFusionsSgbmDisparity) {
+  cv::Mat left, right;
+  test::make_shifted_pair(96, 48, 5, CV_8UC1, left, right);
+  auto recorder = std::make_shared<SgbmRecorder>();
+  StageFrame frame;
+  frame.grey_left = frame.input_left = left;
+  frame.grey_right = frame.input_right = right;
+  frame.disparity = cv::Mat(48, 96, CV_32FC1, cv::Scalar(4.0f));
+  frame.max_disparity = 16;
+  MatchOptions options;
+  options.refinement_radius = 0;
+  run_stages(standard_stages(recorder), frame, options, nullptr);
+  MatcherSpec spec;
+  spec.backend = "sgbm";
+  spec.sgbm_preset = "opencv";
+  const cv::Mat expected = fusion_sgbm_disparity(*create_matcher(spec), left, right, 16);
+  ASSERT_EQ(recorder->seen.size(), expected.size());
+  cv::Mat answered = (expected == expected);
+  ASSERT_GT(cv::countNonZero(answered), 96 * 48 / 2);
+  EXPECT_EQ(cv::countNonZero(answered != (recorder->seen == recorder->seen)), 0);
+  EXPECT_EQ(cv::norm(recorder->seen, expected, cv::NORM_INF, answered), 0.0);
+  EXPECT_NEAR(cv::mean(expected, answered)[0], 5.0, 0.5);  // the pair's shift
+
+  FullResolutionRefinementOptions o;
+  o.channels = 8;
+  o.sgbm_input = true;
+  torch::manual_seed(2);
+  FullResolutionRefinement net(o);
+  net->eval();
+  const cv::Mat with = apply_learned_refinement(net, left, right, frame.disparity, expected);
+  const cv::Mat without = apply_learned_refinement(net, left, right, frame.disparity);
+  EXPECT_GT(cv::norm(with, without, cv::NORM_INF), 1e-4);
+  const cv::Mat none(expected.size(), CV_32FC1, cv::Scalar(std::nanf("")));
+  EXPECT_LT(cv::norm(apply_learned_refinement(net, left, right, frame.disparity, none), without, cv::NORM_INF), 1e-5);
+  EXPECT_THROW(apply_learned_refinement(net, left, right, frame.disparity, cv::Mat(48, 95, CV_32FC1)),
+               std::invalid_argument);
 }
 
 TEST(LearnedRefinement, RunsInTheMlgBackendUnlessSwitchedOff) {

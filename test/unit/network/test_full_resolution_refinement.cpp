@@ -237,6 +237,67 @@ TEST(FullResolutionRefinement, ModelFileCarriesItAndRefusesOrphanTensors) {
   }
 }
 
+// SGBM's disparity as inputs, element by element: the answer mask, and the clamped offset where it answered.
+TEST(FullResolutionRefinement, SgbmFeaturesMarkAnswersAndClampTheOffset) {
+  torch::manual_seed(21);
+  const int64_t h = 5, w = 7;
+  const auto disparity = torch::rand({1, 1, h, w}) * 30;
+  auto sgbm = torch::rand({1, 1, h, w}) * 50 - 10;  // offsets beyond +-8 px on both sides
+  sgbm[0][0][1][2] = std::nanf("");
+  sgbm[0][0][4][6] = std::nanf("");
+  const auto f = sgbm_features(disparity, sgbm);
+  ASSERT_EQ(f.sizes(), (std::vector<int64_t>{1, 2, h, w}));
+  int64_t clamped = 0;
+  for (int64_t y = 0; y < h; ++y) {
+    for (int64_t x = 0; x < w; ++x) {
+      const float s = sgbm[0][0][y][x].item<float>(), d = disparity[0][0][y][x].item<float>();
+      const bool answered = !std::isnan(s);
+      EXPECT_EQ(f[0][0][y][x].item<float>(), answered ? 1.0f : 0.0f) << y << " " << x;
+      const double offset = answered ? std::min(std::max<double>(s - d, -8.0), 8.0) / 8 : 0.0;
+      EXPECT_NEAR(f[0][1][y][x].item<float>(), offset, 1e-6) << y << " " << x;
+      clamped += answered && std::abs(s - d) > 8;
+    }
+  }
+  EXPECT_GT(clamped, 0);
+  EXPECT_TRUE(torch::equal(sgbm_features(disparity, torch::Tensor()), torch::zeros({1, 2, h, w})));  // none ran
+  EXPECT_THROW(sgbm_features(disparity, torch::zeros({1, 1, h, w + 1})), std::invalid_argument);
+}
+
+// With sgbm_input the refinement reads two more channels, and forward() passes the SGBM disparity to them; an
+// absent one reads as "no answer anywhere". Without it the SGBM disparity is ignored.
+TEST(FullResolutionRefinement, SgbmInputWidensTheInputAndReachesTheResidual) {
+  FullResolutionRefinementOptions options;
+  options.channels = 8;
+  options.sgbm_input = true;
+  EXPECT_EQ(refinement_input_channels(options), refinement_feature_channels(options.max_offset) + 2);
+  torch::manual_seed(5);
+  FullResolutionRefinement with(options);
+  EXPECT_EQ(with->named_parameters()["inp.weight"].size(1), refinement_input_channels(options) * 4);
+  const auto left = torch::rand({1, 1, 16, 24}), right = torch::rand({1, 1, 16, 24});
+  const auto d = torch::rand({1, 1, 16, 24}) * 8, sgbm = d + 3;
+  torch::NoGradGuard no_grad;
+  const auto a = with->forward(left, right, d, sgbm), b = with->forward(left, right, d);
+  EXPECT_GT((a - b).abs().max().item<float>(), 1e-4);
+  const auto none = torch::full_like(d, std::nanf(""));
+  EXPECT_TRUE(torch::allclose(with->forward(left, right, d, none), b));
+  const auto features = refinement_input_features(options, left, right, d, sgbm);
+  EXPECT_TRUE(torch::allclose(with->forward(left, right, d, sgbm), d + with->residual(features)));
+
+  options.sgbm_input = false;
+  FullResolutionRefinement without(options);
+  EXPECT_TRUE(torch::equal(without->forward(left, right, d, sgbm), without->forward(left, right, d)));
+}
+
+TEST(FullResolutionRefinement, SgbmInputIsStoredAndOlderFilesReadWithoutIt) {
+  FullResolutionRefinementOptions options;
+  options.sgbm_input = true;
+  EXPECT_TRUE(refinement_options_from_json(refinement_options_to_json(options), "m").sgbm_input);
+  EXPECT_FALSE(refinement_options_from_json(R"({"channels": 8, "fold": 2, "max_offset": 4, "max_residual": 4})",
+                                            "m").sgbm_input);
+  options.sgbm_input = false;  // the key is left out, so the files and checkpoints written before it read the same
+  EXPECT_EQ(refinement_options_to_json(options).find("sgbm_input"), std::string::npos);
+}
+
 TEST(FullResolutionRefinement, MismatchedShapesNameThemselves) {
   const auto a = torch::zeros({1, 1, 8, 8}), b = torch::zeros({1, 1, 8, 9});
   try {

@@ -1,6 +1,8 @@
 // The learned refinement's trainer: it learns to correct a sub-pixel offset of the estimate on a textured pair
 // (the exact truth known), the photometric term alone pulls an unlabelled pair's disparity towards its true
-// shift, a resumed run equals an uninterrupted one, and bad inputs are refused by name.
+// shift, with SGBM's disparity as input it follows SGBM where the images cannot tell, a resumed run equals an
+// uninterrupted one, and bad inputs are refused by name.
+#include <cmath>
 #include <filesystem>
 #include <stdexcept>
 
@@ -93,6 +95,39 @@ TEST(RefinementTrainer, PhotometricTermAlonePullsAnUnlabelledPairTowardsItsShift
   EXPECT_GT(without, 2 * with);
 }
 
+// On textureless pairs only SGBM's disparity tells the truth: with sgbm_input the refinement learns to follow
+// it; the control without it cannot do better than the estimate.
+TEST(RefinementTrainer, WithSgbmInputLearnsToFollowSgbmWhereTheImagesCannotTell) {
+  const auto pair = [](uint64_t i, double offset) {
+    RefinementSample s;
+    s.name = "flat " + std::to_string(i);
+    s.left = s.right = torch::full({1, 1, 32, 64}, 0.5);
+    s.truth = torch::full({1, 1, 32, 64}, kTrueDisparity);
+    s.estimate = s.truth + offset;
+    s.sgbm = s.truth.clone();
+    s.sgbm.narrow(3, 0, 8).fill_(std::nanf(""));  // SGBM leaves a band unanswered, as at the left edge
+    return s;
+  };
+  const auto error_with = [&](bool sgbm_input) {
+    std::vector<RefinementSample> pairs;
+    for (int i = 0; i < 6; ++i) pairs.push_back(pair(i, -2.5 + 1.0 * i));
+    auto o = small_options(300);
+    o.network.sgbm_input = sgbm_input;
+    RefinementTrainer trainer(o, std::move(pairs));
+    while (!trainer.finished()) trainer.step();
+    auto net = trainer.network();
+    net->eval();
+    torch::NoGradGuard no_grad;
+    const auto test = pair(9, 1.7);
+    const auto refined = net->forward(test.left, test.right, test.estimate, test.sgbm);
+    return (refined - kTrueDisparity).abs().narrow(3, 8, 56).mean().item<double>();
+  };
+  const double with = error_with(true), without = error_with(false);
+  std::cout << "1.7 px off, SGBM right: " << with << " px with SGBM as input, " << without << " px without\n";
+  EXPECT_LT(with, 0.5);
+  EXPECT_GT(without, 1.0);
+}
+
 TEST(RefinementTrainer, ResumedRunEqualsAnUninterruptedOne) {
   const test::ScratchDir dir;
   const auto make = [] {
@@ -126,6 +161,14 @@ TEST(RefinementTrainer, RefusesMissingLabelsAndMismatchedPairsByName) {
     FAIL() << "no error";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("textured 40"), std::string::npos) << e.what();
+  }
+  auto mismatched = textured_pair(42, 32, 64, 0.0, true);
+  mismatched.sgbm = torch::zeros({1, 1, 32, 63});
+  try {
+    RefinementTrainer(small_options(1), {mismatched});
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("sgbm"), std::string::npos) << e.what();
   }
   auto o = small_options(1);
   o.crop = 2;
