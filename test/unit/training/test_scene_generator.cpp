@@ -116,6 +116,29 @@ TEST(SceneGenerator, WarpingRightByGroundTruthReproducesLeft) {
   }
 }
 
+// The ground truth is exact to a fraction of a pixel (issue 35): the warp error, as a function of a shift added
+// to the ground truth, is least at no shift, and the parabola through -0.25, 0, +0.25 px puts its minimum
+// within 0.05 px of it; a quarter pixel off already raises the error by a fifth.
+TEST(SceneGenerator, GroundTruthIsTheWarpErrorsMinimumToAFractionOfAPixel) {
+  auto o = exact_options();
+  o.slanted = false;  // fronto-parallel: a shift moves every pixel alike
+  SceneGenerator generator(o, 7);
+  for (uint64_t i = 0; i < 4; ++i) {
+    const auto s = generator.sample(i);
+    const auto interior = interior_of_valid(s.valid, s.surface).expand_as(s.left);
+    const auto error_at = [&](double shift) {
+      return (warp_right_to_left(s.right, s.disparity + shift) - s.left).abs().masked_select(interior)
+          .mean().item<double>();
+    };
+    const double minus = error_at(-0.25), zero = error_at(0), plus = error_at(0.25);
+    const double vertex = 0.25 * (minus - plus) / (2 * (minus - 2 * zero + plus));
+    std::cout << "sample " << i << ": warp error " << minus << " / " << zero << " / " << plus
+              << " levels at -0.25 / 0 / +0.25 px, minimum at " << vertex << " px\n";
+    EXPECT_LT(std::abs(vertex), 0.05) << "sample " << i;
+    EXPECT_GT(std::min(minus, plus), 1.2 * zero) << "sample " << i;
+  }
+}
+
 // Default band limits: exact geometry, but sharper texture than bilinear warping reproduces everywhere.
 TEST(SceneGenerator, WarpingWithDefaultTexturesIsClose) {
   auto o = exact_options();
