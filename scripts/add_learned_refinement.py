@@ -5,7 +5,9 @@ How models/mlg_stereo_live.safetensors was made (docs/training.md, "The live mod
 from its training run, the refinement of models/mlg_stereo_default.safetensors, the configuration renamed.
 Python's standard library only (safetensors is a JSON header and raw tensor bytes).
 
-usage: add_learned_refinement.py NETWORK_FILE REFINEMENT_FILE OUT_FILE [CONFIGURATION_NAME]
+usage: add_learned_refinement.py [--replace] NETWORK_FILE REFINEMENT_FILE OUT_FILE [CONFIGURATION_NAME]
+
+--replace: NETWORK_FILE's own refinement, if it has one, is left out (a shipped model with another refinement).
 """
 import json
 import struct
@@ -29,19 +31,25 @@ def read(path):
 
 
 def main(argv):
+    replace = '--replace' in argv[1:]
+    argv = [a for a in argv if a != '--replace']
     if len(argv) not in (4, 5):
         sys.exit(__doc__)
     network, refinement, out = argv[1:4]
     hn, dn = read(network)
+    if replace:
+        hn = {k: v for k, v in hn.items() if not k.startswith(PREFIX)}
     hr, dr = read(refinement)
     meta = dict(hn.pop('__metadata__', {}))
+    if replace:
+        meta = {k: v for k, v in meta.items() if k not in META_KEYS}
     rmeta = hr.pop('__metadata__', {})
     if 'config' not in meta:
         sys.exit('%s: no model configuration in its metadata' % network)
     if META_KEYS[0] not in rmeta or not any(k.startswith(PREFIX) for k in hr):
         sys.exit('%s: has no learned refinement' % refinement)
     if any(k.startswith(PREFIX) for k in hn):
-        sys.exit('%s: already has a learned refinement' % network)
+        sys.exit('%s: already has a learned refinement (--replace leaves it out)' % network)
     if len(argv) == 5:
         config = json.loads(meta['config'])
         config['name'] = argv[4]
