@@ -19,13 +19,14 @@ namespace mlg_stereo {
 namespace {
 
 const char* const kAloe = "/usr/share/doc/opencv-doc/examples/data";
-// Measured with the shipped model, band refinement, fusion and learned refinement (README, test set: Aloe half
-// size, out/eval_v13; SGBM 4.80 and 36.23); the limits leave 1.5 points of margin. Without the learned
-// refinement the same network scored 3.95 and 13.96 (it pays at full size, not here), without the fusion 5.77
-// and 15.18, without band refinement and fusion 14.13 where SGBM answers and 23.52 overall: losing the band
-// refinement fails here, and so does losing the fusion where SGBM answers.
-constexpr double kMeasuredBad2WhereSgbmAnswers = 3.96, kMaxBad2WhereSgbmAnswers = kMeasuredBad2WhereSgbmAnswers + 1.5;
-constexpr double kMeasuredBad2All = 14.07, kMaxBad2All = kMeasuredBad2All + 1.5;
+// Measured with the shipped model, band refinement, fusion and the learned refinement that reads the fusion's
+// SGBM (this test's output; "where SGBM answers" is the sgbm backend's default preset, stereo_image_proc's:
+// SGBM 4.80 and 36.23); the limits leave 1.5 points of margin. The refinement before (no SGBM input) scored
+// 3.96 and 14.07; without the learned refinement the same network scored 3.95 and 13.96, without the fusion
+// 5.77 and 15.18, without band refinement and fusion 14.13 where SGBM answers and 23.52 overall: losing the
+// band refinement fails here, and so does losing the fusion where SGBM answers.
+constexpr double kMeasuredBad2WhereSgbmAnswers = 3.53, kMaxBad2WhereSgbmAnswers = kMeasuredBad2WhereSgbmAnswers + 1.5;
+constexpr double kMeasuredBad2All = 13.38, kMaxBad2All = kMeasuredBad2All + 1.5;
 
 struct Bad2 {
   double all = 0;           // % of ground-truth pixels off by > 2 px or without an estimate
@@ -105,9 +106,9 @@ TEST(AloeAccuracy, DefaultModelIsPreciseWhereSgbmAnswersAndDenseElsewhere) {
   EXPECT_LE(net.sgbm_answers, reference.sgbm_answers) << "as precise as SGBM where SGBM answers";
 }
 
-// At full size the learned full-resolution refinement is what brings the default to SGBM's precision where
-// SGBM answers (out/eval_v13: 3.65 with it, 4.03 without, SGBM 3.68): losing it fails here.
-constexpr double kMeasuredFullSizeWhereSgbmAnswers = 3.65, kMeasuredFullSizeWithoutLearned = 4.03;
+// At full size the learned full-resolution refinement is what pays most where SGBM answers (this test's
+// output, the same mask as above: 3.15 with it, 3.89 without; before it read SGBM, 3.65): losing it fails here.
+constexpr double kMeasuredFullSizeWhereSgbmAnswers = 3.15, kMeasuredFullSizeWithoutLearned = 3.89;
 
 TEST(AloeAccuracy, LearnedRefinementMakesTheFullSizePairPreciseWhereSgbmAnswers) {
   const AloePair pair = aloe(false);

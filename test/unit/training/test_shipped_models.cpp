@@ -58,13 +58,14 @@ TEST(ShippedModels, DefaultModelMatchesHeldOutScenes) {
   expect_matches_held_out_scenes("default", "mlg_stereo_default.safetensors");
 }
 
-// The default's precision depends on its learned full-resolution refinement (docs/training.md): a file
-// replaced by one without it would run, but coarser.
+// The default's precision depends on its learned full-resolution refinement, which reads the fusion's SGBM
+// (docs/training.md): a file replaced by one without it would run, but coarser.
 TEST(ShippedModels, DefaultModelCarriesItsLearnedRefinement) {
   const auto loaded = load_model(shipped("mlg_stereo_default.safetensors"));
   ASSERT_TRUE(loaded.refinement) << "models/mlg_stereo_default.safetensors has no learned refinement";
   EXPECT_EQ(loaded.refinement->options().channels, 48);
   EXPECT_EQ(loaded.refinement->options().fold, 2);
+  EXPECT_TRUE(loaded.refinement->options().sgbm_input) << "the shipped refinement reads the fusion's SGBM (docs/training.md)";
 }
 
 TEST(ShippedModels, LiveModelMatchesHeldOutScenes) {
@@ -81,6 +82,7 @@ TEST(ShippedModels, LiveModelIsTheLighterConfigurationWithItsRefinement) {
   EXPECT_LT(loaded.model->config().latent_tokens, load_builtin_config("tiny_fast").latent_tokens);
   ASSERT_TRUE(loaded.refinement) << "models/mlg_stereo_live.safetensors has no learned refinement";
   EXPECT_EQ(loaded.refinement->options().channels, 48);
+  EXPECT_TRUE(loaded.refinement->options().sgbm_input);
 }
 
 TEST(ShippedModels, AnUntrainedModelFailsTheSameCheck) {
