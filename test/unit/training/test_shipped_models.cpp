@@ -72,8 +72,8 @@ TEST(ShippedModels, LiveModelMatchesHeldOutScenes) {
   expect_matches_held_out_scenes("live", "mlg_stereo_live.safetensors");
 }
 
-// The live model is the lighter configuration (2 latent tokens) that stereo_depth.launch runs, with the default
-// model's learned refinement; a copy of the default under its name would not be faster.
+// The live model is the lighter configuration (2 latent tokens) that stereo_depth.launch runs, with a learned
+// refinement of its own (docs/training.md); a copy of the default under its name would not be faster.
 TEST(ShippedModels, LiveModelIsTheLighterConfigurationWithItsRefinement) {
   const auto loaded = load_model(shipped("mlg_stereo_live.safetensors"));
   EXPECT_EQ(loaded.model->config().name, "tiny_live");
