@@ -152,24 +152,24 @@ TEST(RefinementTrainer, ResumedRunEqualsAnUninterruptedOne) {
   EXPECT_THROW(different.load_checkpoint(dir.file("checkpoint.safetensors")), std::runtime_error);
 }
 
+// The trainer refuses `pair` with an std::invalid_argument whose message contains `name`.
+void expect_refused_naming(const RefinementSample& pair, const std::string& name) {
+  try {
+    RefinementTrainer(small_options(1), {pair});
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+  }
+}
+
 TEST(RefinementTrainer, RefusesMissingLabelsAndMismatchedPairsByName) {
   EXPECT_THROW(RefinementTrainer(small_options(1), {}), std::invalid_argument);
   auto bad = textured_pair(40, 32, 64, 0.0, true);
   bad.truth = torch::zeros({1, 1, 16, 64});
-  try {
-    RefinementTrainer(small_options(1), {bad});
-    FAIL() << "no error";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("textured 40"), std::string::npos) << e.what();
-  }
+  expect_refused_naming(bad, "textured 40");
   auto mismatched = textured_pair(42, 32, 64, 0.0, true);
   mismatched.sgbm = torch::zeros({1, 1, 32, 63});
-  try {
-    RefinementTrainer(small_options(1), {mismatched});
-    FAIL() << "no error";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("sgbm"), std::string::npos) << e.what();
-  }
+  expect_refused_naming(mismatched, "sgbm");
   auto o = small_options(1);
   o.crop = 2;
   EXPECT_THROW(RefinementTrainer(o, {textured_pair(41, 32, 64, 0.0, true)}), std::invalid_argument);
