@@ -46,7 +46,7 @@ const cli::ArgParser& parser() {
       {"crop", "N", "square crop side, px (default 128)"},
       {"channels", "N", "channels of the refinement's convolutions (default 32)"},
       {"fold", "N", "pixels per side folded into channels before the convolutions, 1..8 (default 2)"},
-      {"sgbm-input", "", "the SGBM fusion's disparity as two more inputs of the refinement (issue 35)"},
+      {"sgbm-input", "", "the SGBM fusion's disparity (where it answered, its offset) as two more inputs of the refinement"},
       {"lr", "X", "peak learning rate of the one-cycle schedule (default 1e-3)"},
       {"self-weight", "X", "weight of the photometric term on --unlabelled pairs (default 20)"},
       {"seed", "N", "seed for weights and crops (default 0)"},
