@@ -18,7 +18,6 @@
 #include "mlg_stereo/matchers/disparity_stages.hpp"
 #include "mlg_stereo/matchers/frame_pipeline.hpp"
 #include "mlg_stereo/matchers/learned_refinement.hpp"
-#include "mlg_stereo/matchers/sgbm_matcher.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 #include "mlg_stereo/model/model_file.hpp"
 #include "mlg_stereo/training/refinement_trainer.hpp"
@@ -153,13 +152,7 @@ int run(const cli::ParsedArgs& a) {
   MatcherSpec spec;
   spec.model = a.value("model");
   auto matcher = create_matcher(spec);
-  std::unique_ptr<StereoMatcher> sgbm;
-  if (options.network.sgbm_input) {
-    MatcherSpec sgbm_spec;
-    sgbm_spec.backend = "sgbm";
-    sgbm_spec.sgbm_preset = spec.fusion_sgbm_preset;
-    sgbm = create_sgbm_matcher(sgbm_spec);
-  }
+  const auto sgbm = options.network.sgbm_input ? fusion_sgbm_matcher(spec.fusion_sgbm_preset) : nullptr;
   size_t counter = 0;
   std::vector<RefinementSample> labelled, unlabelled;
   for (const auto& d : a.values("dataset")) {

@@ -32,12 +32,7 @@ class SgbmFusionStage : public DisparityStage {
   std::string name() const override { return kSgbmFusionStage; }
   bool enabled(const MatchOptions& options) const override { return options.sgbm_fusion; }
   void apply(StageFrame& frame, const MatchOptions&) override {
-    if (!sgbm_) {  // made on first use, kept for the next frames
-      MatcherSpec spec;
-      spec.backend = "sgbm";
-      spec.sgbm_preset = preset_;
-      sgbm_ = create_sgbm_matcher(spec);
-    }
+    if (!sgbm_) sgbm_ = fusion_sgbm_matcher(preset_);  // made on first use, kept for the next frames
     frame.sgbm = fusion_sgbm_disparity(*sgbm_, frame.grey_left, frame.grey_right, frame.max_disparity);
     frame.disparity = fuse_with_sgbm(frame.grey_left, frame.grey_right, frame.disparity, frame.sgbm).disparity;
   }
@@ -88,6 +83,13 @@ class EarlyUpsamplingStage : public UpsamplingStage {
 std::shared_ptr<DisparityStage> early_upsampling_stage() { return std::make_shared<EarlyUpsamplingStage>(); }
 
 }  // namespace
+
+std::unique_ptr<StereoMatcher> fusion_sgbm_matcher(const std::string& sgbm_preset) {
+  MatcherSpec spec;
+  spec.backend = "sgbm";
+  spec.sgbm_preset = sgbm_preset;
+  return create_sgbm_matcher(spec);
+}
 
 cv::Mat fusion_sgbm_disparity(StereoMatcher& sgbm, const cv::Mat& grey_left, const cv::Mat& grey_right,
                               int max_disparity) {

@@ -58,8 +58,10 @@ DisparityStages standard_stages(std::shared_ptr<DisparityStage> learned_refineme
 // A backend whose output is final at its resolution (SGBM): upsampling only.
 DisparityStages upsampling_only_stages();
 
-// The SGBM disparity the fusion stage uses: `sgbm` (the fusion's preset) on the grey views at max_disparity
-// (px, >= 1), NaN where it gives none. Shared with the refinement's trainer so that both see the same values.
+// The fusion stage's SGBM matcher for a preset (matchers/sgbm_matcher.hpp), and the disparity it gives: on the
+// grey views at max_disparity (px, >= 1), NaN where it gives none. Shared with the refinement's trainer so that
+// both see the same values.
+std::unique_ptr<StereoMatcher> fusion_sgbm_matcher(const std::string& sgbm_preset);
 cv::Mat fusion_sgbm_disparity(StereoMatcher& sgbm, const cv::Mat& grey_left, const cv::Mat& grey_right,
                               int max_disparity);
 
