@@ -42,6 +42,22 @@ class SgbmFusionStage : public DisparityStage {
   std::unique_ptr<StereoMatcher> sgbm_;
 };
 
+// After the learned refinement, the mean with the fusion's SGBM where the two agree: the agreement limit and
+// the weight that did best on the labelled selection sets; off by default (docs/training.md, "SGBM averaging").
+class SgbmAveragingStage : public DisparityStage {
+ public:
+  static constexpr double kAgreementInputPx = 4.0, kSgbmWeight = 0.5;
+  std::string name() const override { return kSgbmAveragingStage; }
+  bool enabled(const MatchOptions& options) const override { return options.sgbm_averaging; }
+  void apply(StageFrame& frame, const MatchOptions&) override {
+    if (frame.sgbm.empty()) return;  // the fusion did not run at this resolution
+    // The limit in the frame's px: the disparity's width against the input's.
+    const int input_cols = frame.input_left.empty() ? frame.disparity.cols : frame.input_left.cols;
+    const double px = kAgreementInputPx * frame.disparity.cols / input_cols;
+    frame.disparity = average_with_sgbm(frame.disparity, frame.sgbm, px, kSgbmWeight);
+  }
+};
+
 class UpsamplingStage : public DisparityStage {
  public:
   // keep_right_view: the stages after this one need the right view at the input's size too.
@@ -107,6 +123,7 @@ std::shared_ptr<DisparityStage> upsampling_stage() { return std::make_shared<Ups
 DisparityStages standard_stages(std::shared_ptr<DisparityStage> learned_refinement, const std::string& sgbm_preset) {
   DisparityStages stages{band_refinement_stage(), early_upsampling_stage(), sgbm_fusion_stage(sgbm_preset)};
   if (learned_refinement) stages.push_back(std::move(learned_refinement));
+  stages.push_back(std::make_shared<SgbmAveragingStage>());
   stages.push_back(upsampling_stage());  // a no-op where the early one ran
   return stages;
 }

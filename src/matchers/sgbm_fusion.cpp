@@ -87,4 +87,30 @@ SgbmFusion fuse_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::M
   return out;
 }
 
+cv::Mat average_with_sgbm(const cv::Mat& disparity, const cv::Mat& sgbm, double agreement_px, double sgbm_weight) {
+  if (disparity.empty() || disparity.type() != CV_32FC1) {
+    throw std::invalid_argument("average_with_sgbm: disparity must be CV_32FC1");
+  }
+  if (sgbm.size() != disparity.size() || sgbm.type() != CV_32FC1) {
+    throw std::invalid_argument("average_with_sgbm: sgbm must be CV_32FC1 of the disparity's size");
+  }
+  if (!(agreement_px >= 0)) {
+    throw std::invalid_argument("average_with_sgbm: agreement_px " + std::to_string(agreement_px) + " below 0");
+  }
+  if (!(sgbm_weight >= 0 && sgbm_weight <= 1)) {
+    throw std::invalid_argument("average_with_sgbm: sgbm_weight " + std::to_string(sgbm_weight) + " outside 0..1");
+  }
+  cv::Mat out = disparity.clone();
+  const float w = static_cast<float>(sgbm_weight), limit = static_cast<float>(agreement_px);
+  for (int y = 0; y < out.rows; ++y) {
+    const float* s = sgbm.ptr<float>(y);
+    float* d = out.ptr<float>(y);
+    for (int x = 0; x < out.cols; ++x) {
+      // NaN on either side fails the comparison: no average.
+      if (std::fabs(d[x] - s[x]) < limit) d[x] += w * (s[x] - d[x]);
+    }
+  }
+  return out;
+}
+
 }  // namespace mlg_stereo

@@ -7,6 +7,7 @@ namespace mlg_stereo {
 constexpr const char* kBandRefinementStage = "band_refinement";
 constexpr const char* kSgbmFusionStage = "sgbm_fusion";
 constexpr const char* kLearnedRefinementStage = "learned_refinement";
+constexpr const char* kSgbmAveragingStage = "sgbm_averaging";
 constexpr const char* kUpsamplingStage = "upsampling_to_input";
 
 }  // namespace mlg_stereo

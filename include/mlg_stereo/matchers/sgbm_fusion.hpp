@@ -28,6 +28,13 @@ struct SgbmFusion {
 SgbmFusion fuse_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate, const cv::Mat& sgbm,
                           const SgbmFusionOptions& options = {});
 
+// Where SGBM answers and `disparity` is within agreement_px of it: (1 - sgbm_weight) * disparity +
+// sgbm_weight * SGBM; elsewhere `disparity` unchanged. Two matchers whose errors are partly independent: their
+// mean is more precise than either where they agree (docs/training.md, "SGBM averaging"); where they disagree
+// by more, one of them is wrong and averaging would put both wrong. disparity, sgbm: CV_32FC1, same size, px
+// (NaN = none). Throws std::invalid_argument naming the argument that is wrong.
+cv::Mat average_with_sgbm(const cv::Mat& disparity, const cv::Mat& sgbm, double agreement_px, double sgbm_weight = 0.5);
+
 namespace detail {
 
 // Per pixel, the Hamming distance of the 7x7 censuses at (x, y) and (x - round(d), y) for the field's own

@@ -236,5 +236,44 @@ TEST(StagePlacement, RefineAtInputSizeRunsTheStagesAfterTheFusionOnTheInputsGrid
   }
 }
 
+// Stands in for the fusion's SGBM: puts a known SGBM field into the frame where the learned refinement runs.
+class SgbmSetter : public DisparityStage {
+ public:
+  explicit SgbmSetter(cv::Mat sgbm) : sgbm_(std::move(sgbm)) {}
+  std::string name() const override { return kLearnedRefinementStage; }
+  bool enabled(const MatchOptions&) const override { return true; }
+  void apply(StageFrame& frame, const MatchOptions&) override { frame.sgbm = sgbm_.clone(); }
+
+ private:
+  cv::Mat sgbm_;
+};
+
+// At half scale the 4 input px of agreement are 2 matched px: SGBM 1.9 px off is averaged in, 2.1 px off is
+// not, and the result is then scaled to input px once.
+TEST(StagePlacement, SgbmAveragingRunsAfterTheLearnedRefinementWithItsLimitInInputPx) {
+  cv::Mat grey(40, 80, CV_8UC1, cv::Scalar(100));
+  cv::Mat sgbm(20, 40, CV_32FC1, cv::Scalar(5.0f + 2.1f));
+  sgbm(cv::Rect(0, 0, 20, 20)).setTo(5.0f + 1.9f);
+  sgbm.at<float>(3, 3) = std::numeric_limits<float>::quiet_NaN();  // a hole among the averaged
+  for (const bool averaging : {true, false}) {
+    StageFrame frame;
+    frame.disparity = cv::Mat(20, 40, CV_32FC1, cv::Scalar(5.0));
+    frame.grey_left = frame.grey_right = half_size_view(grey);
+    frame.input_left = frame.input_right = grey;
+    frame.max_disparity = 16;
+    MatchOptions options;
+    options.refinement_radius = 0;
+    options.sgbm_fusion = false;
+    options.guided_upsampling = false;
+    options.sgbm_averaging = averaging;
+    std::map<std::string, double> stage_ms;
+    run_stages(standard_stages(std::make_shared<SgbmSetter>(sgbm)), frame, options, &stage_ms);
+    EXPECT_NEAR(frame.disparity.at<float>(20, 10), averaging ? 2 * (5.0 + 1.9 / 2) : 10.0, 1e-5) << averaging;
+    EXPECT_FLOAT_EQ(frame.disparity.at<float>(20, 70), 10.0f) << averaging;  // 2.1 matched px apart: kept
+    EXPECT_FLOAT_EQ(frame.disparity.at<float>(7, 7), 10.0f) << averaging;  // SGBM's hole: kept
+    EXPECT_EQ(stage_ms.count(kSgbmAveragingStage), averaging ? 1u : 0u);
+  }
+}
+
 }  // namespace
 }  // namespace mlg_stereo

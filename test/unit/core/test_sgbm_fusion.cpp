@@ -1,6 +1,7 @@
 // The choice between the network's estimate and SGBM's disparity: its per-pixel census cost against a
 // Hamming distance counted from the images' pixels directly, and the choice on a textured pair with an
-// exactly known disparity where either candidate is wrong in a known region.
+// exactly known disparity where either candidate is wrong in a known region. The averaging with SGBM after
+// the learned refinement against the rule computed pixel by pixel, and on errors of known spread.
 #include <cmath>
 #include <limits>
 
@@ -121,6 +122,60 @@ TEST(SgbmFusion, RejectsWrongInputsNamingThem) {
   negative.margin = -1;
   test::expect_error([&] { fuse_with_sgbm(left, right, estimate, estimate, negative); }, "fuse_with_sgbm: margin",
                      {"0..48"});
+}
+
+// Against the rule computed pixel by pixel in double: the mean where both are finite and closer than the
+// limit (a difference equal to it is not closer), the disparity untouched elsewhere, NaN never spread.
+TEST(SgbmAveraging, MeanOfBothOnlyWhereSgbmAnswersWithinTheLimit) {
+  cv::Mat disparity(40, 50, CV_32FC1), sgbm(40, 50, CV_32FC1);
+  cv::randu(disparity, 0.0, 20.0);
+  cv::randu(sgbm, 0.0, 20.0);
+  disparity.at<float>(3, 4) = kNaN;
+  sgbm.at<float>(5, 6) = kNaN;
+  disparity.at<float>(7, 8) = 10.0f;
+  sgbm.at<float>(7, 8) = 12.0f;  // exactly at the limit below
+  const double limit = 2.0, w = 0.25;
+  const cv::Mat out = average_with_sgbm(disparity, sgbm, limit, w);
+  int averaged = 0;
+  for (int y = 0; y < out.rows; ++y) {
+    for (int x = 0; x < out.cols; ++x) {
+      const double d = disparity.at<float>(y, x), s = sgbm.at<float>(y, x), got = out.at<float>(y, x);
+      if (std::isfinite(d) && std::isfinite(s) && std::abs(d - s) < limit) {
+        ++averaged;
+        ASSERT_NEAR(got, 0.75 * d + 0.25 * s, 1e-5) << "at (" << x << ", " << y << ")";
+      } else if (std::isnan(d)) {
+        ASSERT_TRUE(std::isnan(got)) << "at (" << x << ", " << y << ")";
+      } else {
+        ASSERT_EQ(got, static_cast<float>(d)) << "at (" << x << ", " << y << ")";
+      }
+    }
+  }
+  EXPECT_EQ(out.at<float>(7, 8), 10.0f);
+  // Uniform differences on [-20, 20]: about a fifth closer than 2 px.
+  EXPECT_GT(averaged, out.total() / 8);
+  EXPECT_LT(averaged, out.total() / 3);
+}
+
+// Two estimates whose errors are independent: the mean's error is about 1/sqrt(2) of either's.
+TEST(SgbmAveraging, IndependentErrorsShrinkByTheSquareRootOfTwo) {
+  cv::Mat truth(100, 100, CV_32FC1, cv::Scalar(30.0f)), a(truth.size(), CV_32FC1), b(truth.size(), CV_32FC1);
+  cv::randn(a, 0.0, 0.4);
+  cv::randn(b, 0.0, 0.4);
+  a += truth;
+  b += truth;
+  const cv::Mat mean = average_with_sgbm(a, b, 10.0);
+  const double rms_a = cv::norm(a, truth, cv::NORM_L2) / 100.0, rms_mean = cv::norm(mean, truth, cv::NORM_L2) / 100.0;
+  EXPECT_NEAR(rms_mean / rms_a, 1.0 / std::sqrt(2.0), 0.03);
+}
+
+TEST(SgbmAveraging, RejectsWrongInputsNamingThem) {
+  const cv::Mat d(10, 10, CV_32FC1, cv::Scalar(1.0f));
+  test::expect_error([&] { average_with_sgbm(d, cv::Mat(10, 11, CV_32FC1), 4.0); }, "average_with_sgbm: sgbm",
+                     {"CV_32FC1"});
+  test::expect_error([&] { average_with_sgbm(cv::Mat(10, 10, CV_8UC1), d, 4.0); }, "average_with_sgbm: disparity",
+                     {"CV_32FC1"});
+  test::expect_error([&] { average_with_sgbm(d, d, -1.0); }, "average_with_sgbm: agreement_px", {"below 0"});
+  test::expect_error([&] { average_with_sgbm(d, d, 4.0, 1.5); }, "average_with_sgbm: sgbm_weight", {"0..1"});
 }
 
 }  // namespace
