@@ -46,7 +46,7 @@
   <arg name="refinement_radius" default="6"/>         <!-- mlg: full-resolution refinement band, px; 0 = off -->
   <arg name="sgbm_fusion" default="true"/>             <!-- mlg: SGBM's disparity where it answers and matches clearly better -->
   <arg name="learned_refinement" default="true"/>      <!-- mlg: the model file's learned full-resolution refinement -->
-  <arg name="sgbm_averaging" default="false"/>         <!-- mlg: the mean of the result and SGBM where they agree within 4 px -->
+  <arg name="sgbm_averaging" default="true"/>          <!-- mlg: the mean of the result and SGBM where they agree within 4 px -->
   <arg name="guided_upsampling" default="true"/>       <!-- at input_scale < 1: enlarge guided by the left image; false = nearest -->
   <arg name="refine_at_input_size" default="false"/>   <!-- at input_scale < 1: fusion and learned refinement at the input's size (~60 ms more) -->
   <arg name="max_disparity" default="256"/>           <!-- input-image pixels, as stereo_image_proc's range -->

@@ -402,13 +402,13 @@ CaseResult run_case(MlgStereo& model, const BenchSettings& s, const Case& c, con
   return out;
 }
 
-// The order a frame runs its stages in; others (none today) print after them.
+// The order a frame runs its stages in; others print after them.
 const char* const kStageOrder[] = {"resize",           "upload",           "backbone_windows",
                                    "backbone_full_image", "fusion_and_heads", "local_cost_volume",
                                    "initial_disparity", "global_cost_volume", "lgru_prepare",
                                    "lgru_iterations",  "lgru_per_iteration", "upsampling",
                                    "download",         kBandRefinementStage, kSgbmFusionStage,
-                                   kLearnedRefinementStage, kUpsamplingStage};
+                                   kLearnedRefinementStage, kSgbmAveragingStage, kUpsamplingStage};
 
 void print_result(const CaseResult& r, const std::string& name, const std::string& device) {
   std::cout << std::fixed << std::setprecision(1) << name << " " << r.c.width << "x" << r.c.height << ", "
@@ -416,13 +416,17 @@ void print_result(const CaseResult& r, const std::string& name, const std::strin
             << (r.ran != r.c.precision ? " (" + r.ran + ")" : "") << ": total " << r.total_ms << " ms";
   if (r.sgbm_ms > 0) std::cout << ", SGBM " << r.sgbm_ms << " ms, ratio " << std::setprecision(2) << r.total_ms / r.sgbm_ms;
   std::cout << std::setprecision(0) << ", peak " << r.peak_memory_mb << " MB\n";
-  for (const char* stage : kStageOrder) {
+  std::vector<std::string> order(std::begin(kStageOrder), std::end(kStageOrder));
+  for (const auto& [stage, ms] : r.stages_ms) {  // a stage the list does not name yet: after the others
+    if (std::find(order.begin(), order.end(), stage) == order.end()) order.push_back(stage);
+  }
+  for (const std::string& stage : order) {
     const auto it = r.stages_ms.find(stage);
     if (it == r.stages_ms.end()) continue;
     std::string label = stage;
     label.resize(22, ' ');
     std::cout << "    " << label << std::setw(10) << std::setprecision(1) << it->second << " ms  " << std::setw(5)
-              << std::setprecision(1) << (std::string(stage) == "lgru_per_iteration" ? 0.0 : 100.0 * it->second / r.total_ms)
+              << std::setprecision(1) << (stage == "lgru_per_iteration" ? 0.0 : 100.0 * it->second / r.total_ms)
               << " %";
     const auto g = r.stages_gflop.find(stage);
     if (g != r.stages_gflop.end()) {

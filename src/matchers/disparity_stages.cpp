@@ -46,15 +46,16 @@ class SgbmFusionStage : public DisparityStage {
 // the weight that did best on the labelled selection sets; off by default (docs/training.md, "SGBM averaging").
 class SgbmAveragingStage : public DisparityStage {
  public:
-  static constexpr double kAgreementInputPx = 4.0, kSgbmWeight = 0.5;
+  static constexpr double kAgreementInputPx = 4.0;
   std::string name() const override { return kSgbmAveragingStage; }
   bool enabled(const MatchOptions& options) const override { return options.sgbm_averaging; }
   void apply(StageFrame& frame, const MatchOptions&) override {
     if (frame.sgbm.empty()) return;  // the fusion did not run at this resolution
+    SgbmAveragingOptions o;
     // The limit in the frame's px: the disparity's width against the input's.
     const int input_cols = frame.input_left.empty() ? frame.disparity.cols : frame.input_left.cols;
-    const double px = kAgreementInputPx * frame.disparity.cols / input_cols;
-    frame.disparity = average_with_sgbm(frame.disparity, frame.sgbm, px, kSgbmWeight);
+    o.agreement_px = kAgreementInputPx * frame.disparity.cols / input_cols;
+    frame.disparity = average_with_sgbm(frame.grey_left, frame.grey_right, frame.disparity, frame.sgbm, o);
   }
 };
 

@@ -13,18 +13,25 @@ namespace {
 
 constexpr float kNoMatchCost = 48.0f;  // every census bit differs
 
+// `who` names the function in the message; `estimate_name` the disparity argument.
+void validate_views(const char* who, const char* estimate_name, const cv::Mat& left, const cv::Mat& right,
+                    const cv::Mat& estimate, const cv::Mat& sgbm, int window) {
+  const std::string w = std::string(who) + ": ";
+  if (left.empty() || left.type() != CV_8UC1) throw std::invalid_argument(w + "left must be CV_8UC1");
+  const auto same = [&](const cv::Mat& m, int type) { return m.size() == left.size() && m.type() == type; };
+  if (!same(right, CV_8UC1)) throw std::invalid_argument(w + "right must be CV_8UC1 of the left's size");
+  if (!same(estimate, CV_32FC1)) {
+    throw std::invalid_argument(w + estimate_name + " must be CV_32FC1 of the left's size");
+  }
+  if (!same(sgbm, CV_32FC1)) throw std::invalid_argument(w + "sgbm must be CV_32FC1 of the left's size");
+  if (window < 1 || window > 15 || window % 2 == 0) {
+    throw std::invalid_argument(w + "window " + std::to_string(window) + " must be odd, 1..15");
+  }
+}
+
 void validate(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate, const cv::Mat& sgbm,
               const SgbmFusionOptions& o) {
-  if (left.empty() || left.type() != CV_8UC1) throw std::invalid_argument("fuse_with_sgbm: left must be CV_8UC1");
-  const auto same = [&](const cv::Mat& m, int type) { return m.size() == left.size() && m.type() == type; };
-  if (!same(right, CV_8UC1)) throw std::invalid_argument("fuse_with_sgbm: right must be CV_8UC1 of the left's size");
-  if (!same(estimate, CV_32FC1)) {
-    throw std::invalid_argument("fuse_with_sgbm: estimate must be CV_32FC1 of the left's size");
-  }
-  if (!same(sgbm, CV_32FC1)) throw std::invalid_argument("fuse_with_sgbm: sgbm must be CV_32FC1 of the left's size");
-  if (o.window < 1 || o.window > 15 || o.window % 2 == 0) {
-    throw std::invalid_argument("fuse_with_sgbm: window " + std::to_string(o.window) + " must be odd, 1..15");
-  }
+  validate_views("fuse_with_sgbm", "estimate", left, right, estimate, sgbm, o.window);
   if (!(o.margin >= 0 && o.margin <= 48)) {
     throw std::invalid_argument("fuse_with_sgbm: margin " + std::to_string(o.margin) + " outside 0..48");
   }
@@ -54,20 +61,29 @@ cv::Mat census_cost_of_field(const std::vector<uint64_t>& cl, const std::vector<
 
 }  // namespace detail
 
+// The census costs of the estimate and of SGBM's field (its holes filled by the estimate, so that both
+// window means are over the same pixels and differ only where the two disparities do), each averaged over a
+// window x window square. CV_32FC1 each.
+struct WindowCosts {
+  cv::Mat estimate, sgbm;
+};
+WindowCosts window_census_costs(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate, const cv::Mat& sgbm,
+                                int window) {
+  const auto cl = detail::census_7x7(left), cr = detail::census_7x7(right);
+  cv::Mat candidate = estimate.clone();
+  sgbm.copyTo(candidate, sgbm == sgbm);  // where SGBM is not NaN
+  WindowCosts c{detail::census_cost_of_field(cl, cr, estimate), detail::census_cost_of_field(cl, cr, candidate)};
+  const cv::Size box(window, window);
+  cv::blur(c.estimate, c.estimate, box, cv::Point(-1, -1), cv::BORDER_REPLICATE);
+  cv::blur(c.sgbm, c.sgbm, box, cv::Point(-1, -1), cv::BORDER_REPLICATE);
+  return c;
+}
+
 SgbmFusion fuse_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate, const cv::Mat& sgbm,
                           const SgbmFusionOptions& options) {
   validate(left, right, estimate, sgbm, options);
-  const auto cl = detail::census_7x7(left), cr = detail::census_7x7(right);
-  // The SGBM candidate is SGBM's field with its holes filled by the estimate, so that both window means are
-  // over the same pixels and differ only where the two disparities do.
-  cv::Mat candidate = estimate.clone();
-  const cv::Mat answered = (sgbm == sgbm);  // 255 where SGBM is not NaN
-  sgbm.copyTo(candidate, answered);
-  cv::Mat cost_estimate = detail::census_cost_of_field(cl, cr, estimate);
-  cv::Mat cost_sgbm = detail::census_cost_of_field(cl, cr, candidate);
-  const cv::Size box(options.window, options.window);
-  cv::blur(cost_estimate, cost_estimate, box, cv::Point(-1, -1), cv::BORDER_REPLICATE);
-  cv::blur(cost_sgbm, cost_sgbm, box, cv::Point(-1, -1), cv::BORDER_REPLICATE);
+  const WindowCosts costs = window_census_costs(left, right, estimate, sgbm, options.window);
+  const cv::Mat &cost_estimate = costs.estimate, &cost_sgbm = costs.sgbm;
 
   SgbmFusion out;
   out.disparity = estimate.clone();
@@ -87,27 +103,26 @@ SgbmFusion fuse_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::M
   return out;
 }
 
-cv::Mat average_with_sgbm(const cv::Mat& disparity, const cv::Mat& sgbm, double agreement_px, double sgbm_weight) {
-  if (disparity.empty() || disparity.type() != CV_32FC1) {
-    throw std::invalid_argument("average_with_sgbm: disparity must be CV_32FC1");
+cv::Mat average_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, const cv::Mat& sgbm,
+                          const SgbmAveragingOptions& o) {
+  validate_views("average_with_sgbm", "disparity", left, right, disparity, sgbm, o.window);
+  if (!(o.agreement_px >= 0)) {
+    throw std::invalid_argument("average_with_sgbm: agreement_px " + std::to_string(o.agreement_px) + " below 0");
   }
-  if (sgbm.size() != disparity.size() || sgbm.type() != CV_32FC1) {
-    throw std::invalid_argument("average_with_sgbm: sgbm must be CV_32FC1 of the disparity's size");
+  if (!(o.sgbm_weight >= 0 && o.sgbm_weight <= 1)) {
+    throw std::invalid_argument("average_with_sgbm: sgbm_weight " + std::to_string(o.sgbm_weight) + " outside 0..1");
   }
-  if (!(agreement_px >= 0)) {
-    throw std::invalid_argument("average_with_sgbm: agreement_px " + std::to_string(agreement_px) + " below 0");
-  }
-  if (!(sgbm_weight >= 0 && sgbm_weight <= 1)) {
-    throw std::invalid_argument("average_with_sgbm: sgbm_weight " + std::to_string(sgbm_weight) + " outside 0..1");
-  }
+  if (!std::isfinite(o.census_margin)) throw std::invalid_argument("average_with_sgbm: census_margin must be finite");
+  const WindowCosts costs = window_census_costs(left, right, disparity, sgbm, o.window);
   cv::Mat out = disparity.clone();
-  const float w = static_cast<float>(sgbm_weight), limit = static_cast<float>(agreement_px);
+  const float w = static_cast<float>(o.sgbm_weight), limit = static_cast<float>(o.agreement_px);
+  const float margin = static_cast<float>(o.census_margin);
   for (int y = 0; y < out.rows; ++y) {
-    const float* s = sgbm.ptr<float>(y);
+    const float *s = sgbm.ptr<float>(y), *ce = costs.estimate.ptr<float>(y), *cs = costs.sgbm.ptr<float>(y);
     float* d = out.ptr<float>(y);
     for (int x = 0; x < out.cols; ++x) {
-      // NaN on either side fails the comparison: no average.
-      if (std::fabs(d[x] - s[x]) < limit) d[x] += w * (s[x] - d[x]);
+      // NaN on either side fails the first comparison: no average.
+      if (std::fabs(d[x] - s[x]) < limit && cs[x] <= ce[x] + margin) d[x] += w * (s[x] - d[x]);
     }
   }
   return out;

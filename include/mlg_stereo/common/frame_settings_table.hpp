@@ -36,9 +36,9 @@ namespace mlg_stereo {
   X(bool, learned_refinement, true, true, 0, 1, "", "", "learned-refinement",                                         \
     "learned refinement: the model file's full-resolution network adds a residual of at most 4 px, where the file "   \
     "has one")                                                                                                        \
-  X(bool, sgbm_averaging, false, false, 0, 1, "", "", "sgbm-averaging",                                               \
+  X(bool, sgbm_averaging, false, true, 0, 1, "", "", "sgbm-averaging",                                              \
     "SGBM averaging: after the learned refinement, where the fusion's SGBM answers within 4 input px of the "         \
-    "result, the mean of the two: fewer errors above 1 px, a little more photometric error (docs/training.md)")                              \
+    "result and matches better by its census cost, the mean of the two (fewer errors above 1 px)")                    \
   X(bool, guided_upsampling, true, true, 0, 1, "", "", "guided-upsampling",                                           \
     "at a reduced input_scale, enlarge the disparity to the input's size guided by the full-size left image (edges "  \
     "where the image's are, no steps); off = nearest neighbour")                                                      \

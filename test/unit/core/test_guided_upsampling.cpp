@@ -15,6 +15,7 @@
 #include "mlg_stereo/matchers/disparity_stages.hpp"
 #include "mlg_stereo/matchers/guided_upsampling.hpp"
 #include "mlg_stereo/common/cpu_isa.hpp"
+#include "synthetic_pairs.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -249,16 +250,20 @@ class SgbmSetter : public DisparityStage {
 };
 
 // At half scale the 4 input px of agreement are 2 matched px: SGBM 1.9 px off is averaged in, 2.1 px off is
-// not, and the result is then scaled to input px once.
+// not, and the result is then scaled to input px once. The matched views are shifted by 7 px, so SGBM's
+// values (both round to 7) match clearly better than the estimate's 5 and the census gate lets them in.
 TEST(StagePlacement, SgbmAveragingRunsAfterTheLearnedRefinementWithItsLimitInInputPx) {
+  cv::Mat small_left, small_right;
+  test::make_shifted_pair(40, 20, 7, CV_8UC1, small_left, small_right);
   cv::Mat grey(40, 80, CV_8UC1, cv::Scalar(100));
   cv::Mat sgbm(20, 40, CV_32FC1, cv::Scalar(5.0f + 2.1f));
   sgbm(cv::Rect(0, 0, 20, 20)).setTo(5.0f + 1.9f);
-  sgbm.at<float>(3, 3) = std::numeric_limits<float>::quiet_NaN();  // a hole among the averaged
+  sgbm.at<float>(10, 14) = std::numeric_limits<float>::quiet_NaN();  // a hole among the averaged
   for (const bool averaging : {true, false}) {
     StageFrame frame;
     frame.disparity = cv::Mat(20, 40, CV_32FC1, cv::Scalar(5.0));
-    frame.grey_left = frame.grey_right = half_size_view(grey);
+    frame.grey_left = small_left;
+    frame.grey_right = small_right;
     frame.input_left = frame.input_right = grey;
     frame.max_disparity = 16;
     MatchOptions options;
@@ -268,9 +273,9 @@ TEST(StagePlacement, SgbmAveragingRunsAfterTheLearnedRefinementWithItsLimitInInp
     options.sgbm_averaging = averaging;
     std::map<std::string, double> stage_ms;
     run_stages(standard_stages(std::make_shared<SgbmSetter>(sgbm)), frame, options, &stage_ms);
-    EXPECT_NEAR(frame.disparity.at<float>(20, 10), averaging ? 2 * (5.0 + 1.9 / 2) : 10.0, 1e-5) << averaging;
+    EXPECT_NEAR(frame.disparity.at<float>(20, 30), averaging ? 2 * (5.0 + 1.9 / 2) : 10.0, 1e-5) << averaging;
     EXPECT_FLOAT_EQ(frame.disparity.at<float>(20, 70), 10.0f) << averaging;  // 2.1 matched px apart: kept
-    EXPECT_FLOAT_EQ(frame.disparity.at<float>(7, 7), 10.0f) << averaging;  // SGBM's hole: kept
+    EXPECT_FLOAT_EQ(frame.disparity.at<float>(21, 29), 10.0f) << averaging;  // SGBM's hole: kept
     EXPECT_EQ(stage_ms.count(kSgbmAveragingStage), averaging ? 1u : 0u);
   }
 }

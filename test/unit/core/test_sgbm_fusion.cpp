@@ -124,23 +124,49 @@ TEST(SgbmFusion, RejectsWrongInputsNamingThem) {
                      {"0..48"});
 }
 
-// Against the rule computed pixel by pixel in double: the mean where both are finite and closer than the
-// limit (a difference equal to it is not closer), the disparity untouched elsewhere, NaN never spread.
-TEST(SgbmAveraging, MeanOfBothOnlyWhereSgbmAnswersWithinTheLimit) {
-  cv::Mat disparity(40, 50, CV_32FC1), sgbm(40, 50, CV_32FC1);
-  cv::randu(disparity, 0.0, 20.0);
-  cv::randu(sgbm, 0.0, 20.0);
-  disparity.at<float>(3, 4) = kNaN;
-  sgbm.at<float>(5, 6) = kNaN;
-  disparity.at<float>(7, 8) = 10.0f;
-  sgbm.at<float>(7, 8) = 12.0f;  // exactly at the limit below
-  const double limit = 2.0, w = 0.25;
-  const cv::Mat out = average_with_sgbm(disparity, sgbm, limit, w);
-  int averaged = 0;
-  for (int y = 0; y < out.rows; ++y) {
-    for (int x = 0; x < out.cols; ++x) {
+// The window mean of the census cost of `field` at (x, y), borders replicated, from the pixels directly.
+double window_cost_from_pixels(const cv::Mat& left, const cv::Mat& right, const cv::Mat& field, int x, int y,
+                               int window) {
+  double sum = 0;
+  for (int v = -window / 2; v <= window / 2; ++v) {
+    for (int u = -window / 2; u <= window / 2; ++u) {
+      const int xx = std::clamp(x + u, 0, field.cols - 1), yy = std::clamp(y + v, 0, field.rows - 1);
+      const float d = field.at<float>(yy, xx);
+      const long di = std::isfinite(d) ? std::lround(d) : -1;
+      sum += di < 0 || di > xx ? 48 : hamming_from_pixels(left, right, xx, yy, static_cast<int>(di));
+    }
+  }
+  return sum / (window * window);
+}
+
+// Against the rule computed pixel by pixel in double from the images: the mean where both are finite, closer
+// than the limit (a difference equal to it is not closer) and SGBM's window cost at most the margin above
+// the disparity's; the disparity untouched elsewhere, NaN never spread.
+TEST(SgbmAveraging, MeanOnlyWhereSgbmAnswersCloseAndMatchesAboutAsWell) {
+  cv::Mat left, right;
+  make_pair(left, right);
+  cv::Mat disparity(left.size(), CV_32FC1), sgbm(left.size(), CV_32FC1), noise(left.size(), CV_32FC1);
+  cv::randu(disparity, kTrue - 1.5, kTrue + 1.5);
+  cv::randu(noise, -3.0, 3.0);
+  sgbm = disparity + noise;
+  sgbm(cv::Rect(100, 0, 40, 80)).setTo(kTrue + 0.2f);  // right where the disparity is noisy: matches better
+  disparity.at<float>(3, 40) = kNaN;
+  sgbm.at<float>(5, 60) = kNaN;
+  SgbmAveragingOptions o;
+  o.agreement_px = 2.0;
+  o.sgbm_weight = 0.25;
+  const cv::Mat out = average_with_sgbm(left, right, disparity, sgbm, o);
+  cv::Mat candidate = disparity.clone();
+  sgbm.copyTo(candidate, sgbm == sgbm);
+  int averaged = 0, gated = 0;
+  for (int y = 0; y < out.rows; y += 3) {
+    for (int x = 0; x < out.cols; x += 2) {
       const double d = disparity.at<float>(y, x), s = sgbm.at<float>(y, x), got = out.at<float>(y, x);
-      if (std::isfinite(d) && std::isfinite(s) && std::abs(d - s) < limit) {
+      const bool close = std::isfinite(d) && std::isfinite(s) && std::abs(d - s) < o.agreement_px;
+      const bool as_well = window_cost_from_pixels(left, right, candidate, x, y, o.window) <=
+                           window_cost_from_pixels(left, right, disparity, x, y, o.window) + o.census_margin;
+      gated += close && !as_well;
+      if (close && as_well) {
         ++averaged;
         ASSERT_NEAR(got, 0.75 * d + 0.25 * s, 1e-5) << "at (" << x << ", " << y << ")";
       } else if (std::isnan(d)) {
@@ -150,32 +176,43 @@ TEST(SgbmAveraging, MeanOfBothOnlyWhereSgbmAnswersWithinTheLimit) {
       }
     }
   }
-  EXPECT_EQ(out.at<float>(7, 8), 10.0f);
-  // Uniform differences on [-20, 20]: about a fifth closer than 2 px.
-  EXPECT_GT(averaged, out.total() / 8);
-  EXPECT_LT(averaged, out.total() / 3);
+  // Both parts of the rule decide somewhere.
+  EXPECT_GT(averaged, 100);
+  EXPECT_GT(gated, 100);
 }
 
-// Two estimates whose errors are independent: the mean's error is about 1/sqrt(2) of either's.
+// Two estimates whose errors are independent: the mean's error is about 1/sqrt(2) of either's (no gate).
 TEST(SgbmAveraging, IndependentErrorsShrinkByTheSquareRootOfTwo) {
-  cv::Mat truth(100, 100, CV_32FC1, cv::Scalar(30.0f)), a(truth.size(), CV_32FC1), b(truth.size(), CV_32FC1);
+  cv::Mat left, right;
+  make_pair(left, right);
+  cv::Mat truth(left.size(), CV_32FC1, cv::Scalar(30.0f)), a(truth.size(), CV_32FC1), b(truth.size(), CV_32FC1);
   cv::randn(a, 0.0, 0.4);
   cv::randn(b, 0.0, 0.4);
   a += truth;
   b += truth;
-  const cv::Mat mean = average_with_sgbm(a, b, 10.0);
-  const double rms_a = cv::norm(a, truth, cv::NORM_L2) / 100.0, rms_mean = cv::norm(mean, truth, cv::NORM_L2) / 100.0;
+  SgbmAveragingOptions o;
+  o.agreement_px = 10.0;
+  o.census_margin = 48.0;  // every cost difference passes
+  const cv::Mat mean = average_with_sgbm(left, right, a, b, o);
+  const double rms_a = cv::norm(a, truth, cv::NORM_L2), rms_mean = cv::norm(mean, truth, cv::NORM_L2);
   EXPECT_NEAR(rms_mean / rms_a, 1.0 / std::sqrt(2.0), 0.03);
 }
 
 TEST(SgbmAveraging, RejectsWrongInputsNamingThem) {
-  const cv::Mat d(10, 10, CV_32FC1, cv::Scalar(1.0f));
-  test::expect_error([&] { average_with_sgbm(d, cv::Mat(10, 11, CV_32FC1), 4.0); }, "average_with_sgbm: sgbm",
-                     {"CV_32FC1"});
-  test::expect_error([&] { average_with_sgbm(cv::Mat(10, 10, CV_8UC1), d, 4.0); }, "average_with_sgbm: disparity",
-                     {"CV_32FC1"});
-  test::expect_error([&] { average_with_sgbm(d, d, -1.0); }, "average_with_sgbm: agreement_px", {"below 0"});
-  test::expect_error([&] { average_with_sgbm(d, d, 4.0, 1.5); }, "average_with_sgbm: sgbm_weight", {"0..1"});
+  cv::Mat left, right;
+  make_pair(left, right);
+  const cv::Mat d(left.size(), CV_32FC1, cv::Scalar(1.0f));
+  test::expect_error([&] { average_with_sgbm(left, right, d, cv::Mat(10, 11, CV_32FC1)); },
+                     "average_with_sgbm: sgbm", {"CV_32FC1"});
+  test::expect_error([&] { average_with_sgbm(left, right, cv::Mat(left.size(), CV_8UC1), d); },
+                     "average_with_sgbm: disparity", {"CV_32FC1"});
+  SgbmAveragingOptions negative;
+  negative.agreement_px = -1.0;
+  test::expect_error([&] { average_with_sgbm(left, right, d, d, negative); }, "average_with_sgbm: agreement_px",
+                     {"below 0"});
+  SgbmAveragingOptions heavy;
+  heavy.sgbm_weight = 1.5;
+  test::expect_error([&] { average_with_sgbm(left, right, d, d, heavy); }, "average_with_sgbm: sgbm_weight", {"0..1"});
 }
 
 }  // namespace
