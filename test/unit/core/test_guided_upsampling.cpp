@@ -198,6 +198,25 @@ TEST(GuidedUpsampling, VectorisedPassEqualsThePortableLoopToTheBit) {
   }
 }
 
+// A 40 x 20 matched frame of a 80 x 40 input, the disparity 5 matched px everywhere.
+StageFrame half_scale_frame(const cv::Mat& small_left, const cv::Mat& small_right, const cv::Mat& input) {
+  StageFrame frame;
+  frame.disparity = cv::Mat(20, 40, CV_32FC1, cv::Scalar(5.0));
+  frame.grey_left = small_left;
+  frame.grey_right = small_right;
+  frame.input_left = frame.input_right = input;
+  frame.max_disparity = 16;
+  return frame;
+}
+
+// The stages that need textured views (the band refinement, the fusion) off.
+MatchOptions without_band_and_fusion() {
+  MatchOptions options;
+  options.refinement_radius = 0;
+  options.sgbm_fusion = false;
+  return options;
+}
+
 // Stands in for the learned refinement: records the size it ran at.
 class SizeRecorder : public DisparityStage {
  public:
@@ -215,14 +234,8 @@ TEST(StagePlacement, RefineAtInputSizeRunsTheStagesAfterTheFusionOnTheInputsGrid
   cv::Mat grey(40, 80, CV_8UC1, cv::Scalar(100));
   for (const bool at_input : {false, true}) {
     auto recorder = std::make_shared<SizeRecorder>();
-    StageFrame frame;
-    frame.disparity = cv::Mat(20, 40, CV_32FC1, cv::Scalar(5.0));
-    frame.grey_left = frame.grey_right = half_size_view(grey);
-    frame.input_left = frame.input_right = grey;
-    frame.max_disparity = 16;
-    MatchOptions options;
-    options.refinement_radius = 0;
-    options.sgbm_fusion = false;
+    StageFrame frame = half_scale_frame(half_size_view(grey), half_size_view(grey), grey);
+    MatchOptions options = without_band_and_fusion();
     options.refine_at_input_size = at_input;
     std::map<std::string, double> stage_ms;
     run_stages(standard_stages(recorder), frame, options, &stage_ms);
@@ -260,15 +273,8 @@ TEST(StagePlacement, SgbmAveragingRunsAfterTheLearnedRefinementWithItsLimitInInp
   sgbm(cv::Rect(0, 0, 20, 20)).setTo(5.0f + 1.9f);
   sgbm.at<float>(10, 14) = std::numeric_limits<float>::quiet_NaN();  // a hole among the averaged
   for (const bool averaging : {true, false}) {
-    StageFrame frame;
-    frame.disparity = cv::Mat(20, 40, CV_32FC1, cv::Scalar(5.0));
-    frame.grey_left = small_left;
-    frame.grey_right = small_right;
-    frame.input_left = frame.input_right = grey;
-    frame.max_disparity = 16;
-    MatchOptions options;
-    options.refinement_radius = 0;
-    options.sgbm_fusion = false;
+    StageFrame frame = half_scale_frame(small_left, small_right, grey);
+    MatchOptions options = without_band_and_fusion();
     options.guided_upsampling = false;
     options.sgbm_averaging = averaging;
     std::map<std::string, double> stage_ms;
