@@ -42,8 +42,8 @@ class SgbmFusionStage : public DisparityStage {
   std::unique_ptr<StereoMatcher> sgbm_;
 };
 
-// After the learned refinement, the mean with the fusion's SGBM where the two agree: the agreement limit and
-// the weight that did best on the labelled selection sets; off by default (docs/training.md, "SGBM averaging").
+// After the learned refinement, the mean with the fusion's SGBM where the two agree and SGBM matches better;
+// options.sgbm_averaging (on in the node's defaults, off on the command line: docs/training.md, "SGBM averaging").
 class SgbmAveragingStage : public DisparityStage {
  public:
   static constexpr double kAgreementInputPx = 4.0;

@@ -61,6 +61,8 @@ cv::Mat census_cost_of_field(const std::vector<uint64_t>& cl, const std::vector<
 
 }  // namespace detail
 
+namespace {
+
 // The census costs of the estimate and of SGBM's field (its holes filled by the estimate, so that both
 // window means are over the same pixels and differ only where the two disparities do), each averaged over a
 // window x window square. CV_32FC1 each.
@@ -78,6 +80,8 @@ WindowCosts window_census_costs(const cv::Mat& left, const cv::Mat& right, const
   cv::blur(c.sgbm, c.sgbm, box, cv::Point(-1, -1), cv::BORDER_REPLICATE);
   return c;
 }
+
+}  // namespace
 
 SgbmFusion fuse_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate, const cv::Mat& sgbm,
                           const SgbmFusionOptions& options) {

@@ -51,8 +51,9 @@ std::shared_ptr<DisparityStage> upsampling_stage();
 
 // The order chosen on the selection set (docs/training.md, "SGBM fusion"): band refinement, then the fusion
 // (fusing first lets the band follow SGBM's outliers), then the learned refinement where there is one (it
-// was trained on the fused output), then the mean with SGBM where the two agree, then upsampling to the input size; with refine_at_input_size the
-// upsampling comes before the fusion instead (docs/training.md, "Where the stages after the network run").
+// was trained on the fused output), then the mean with SGBM where the two agree, then upsampling to the input
+// size; with refine_at_input_size the upsampling comes before the fusion instead (docs/training.md, "Where the
+// stages after the network run").
 DisparityStages standard_stages(std::shared_ptr<DisparityStage> learned_refinement = nullptr,
                                 const std::string& sgbm_preset = "opencv");
 // A backend whose output is final at its resolution (SGBM): upsampling only.

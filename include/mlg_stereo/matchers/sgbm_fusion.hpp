@@ -29,20 +29,20 @@ SgbmFusion fuse_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::M
                           const SgbmFusionOptions& options = {});
 
 struct SgbmAveragingOptions {
-  double agreement_px = 4.0;   // the two are averaged where they differ by less than this (px of the images)
-  double sgbm_weight = 0.5;    // SGBM's share of the average, 0..1
-  // ... and where SGBM's mean census cost is at most this above the disparity's (census bits; below 0: SGBM
-  // must match better by at least that much; -0.5 chosen on the selection set, docs/training.md)
+  double agreement_px = 4.0;  // averaged only where the two differ by less than this (px of the images)
+  double sgbm_weight = 0.5;   // SGBM's share of the average, 0..1
+  // ... and only where SGBM's window census cost is at most this above the disparity's (census bits; below 0
+  // SGBM must match better by that much; -0.5 chosen on the selection set, docs/training.md)
   double census_margin = -0.5;
-  int window = 5;              // side (odd, 1..15) of the square the census cost is averaged over
+  int window = 5;  // side (odd, 1..15) of the square the census cost is averaged over
 };
 
-// Where SGBM answers, lies within agreement_px of `disparity` and matches about as well (its census cost,
+// Where SGBM answers, lies within agreement_px of `disparity` and matches well enough (its census cost,
 // averaged over the window as in the fusion, at most census_margin above the disparity's): (1 - sgbm_weight)
 // * disparity + sgbm_weight * SGBM; elsewhere `disparity` unchanged. Two matchers whose errors are partly
 // independent: their mean is more precise than either where they agree (docs/training.md, "SGBM averaging");
-// where they disagree by more, or SGBM matches clearly worse, one of them is wrong and averaging would put
-// both wrong. left, right: CV_8UC1 grey; disparity, sgbm: CV_32FC1 of that size, px (NaN = none). Throws
+// where they disagree by more, or SGBM matches worse, one of them is wrong and averaging would put both
+// wrong. left, right: CV_8UC1 grey; disparity, sgbm: CV_32FC1 of that size, px (NaN = none). Throws
 // std::invalid_argument naming the argument that is wrong.
 cv::Mat average_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, const cv::Mat& sgbm,
                           const SgbmAveragingOptions& options = {});
