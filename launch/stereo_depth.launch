@@ -67,13 +67,17 @@
   <arg name="start_manager" default="true"/>
   <arg name="respawn" default="false"/>
   <!-- libgomp's threads spin about 3 ms at every barrier by default: beside another busy process that makes a
-       frame many times slower. Sleeping at once (PASSIVE, spin count 0) costs each barrier a wake-up, which on a
+       frame many times slower. Sleeping at once (spin count 0) costs each barrier a wake-up, which on a
        virtual machine's idle core made the live settings 1.7x slower. A short spin (GOMP_SPINCOUNT: busy-wait
        iterations before sleeping) keeps most of both: through ROS 0.8-1.8 Hz more than with 0 in each of 5 pairs
-       of runs, 1.3-1.4x PASSIVE's time beside a busy process (docs/performance.md, "A short spin before
-       sleeping"). 0 where the cores are shared with busy nodes. Read when the manager starts: a manager of your
-       own needs the same variables. -->
-  <arg name="omp_wait_policy" default="PASSIVE"/>
+       of runs, 1.3-1.4x the time of no spin beside a busy process (docs/performance.md, "A short spin before
+       sleeping"). ACTIVE, not PASSIVE, beside it: where the process holds more OpenMP threads than cores (another
+       nodelet's OpenMP in the same manager, a second team) libgomp replaces the spin count by its "throttled"
+       one, 0 under PASSIVE and 1000 under ACTIVE, so under PASSIVE the short spin is lost exactly then; with
+       GOMP_SPINCOUNT set, ACTIVE does not spin beyond it (docs/performance.md, "Wait policy"). 0 where the
+       cores are shared with busy nodes. Read when the manager starts: a manager of your own needs the same
+       variables. -->
+  <arg name="omp_wait_policy" default="ACTIVE"/>
   <arg name="omp_spin_count" default="1000"/>
 
   <group ns="$(arg camera)">

@@ -1,7 +1,8 @@
 // `mlg_stereo train-refinement`: trains the learned full-resolution refinement on a model file's outputs and
 // writes the model file with it (docs/training.md, "A learned full-resolution refinement"). The model's
-// estimate of every pair is computed once, with the learned refinement off and infer's defaults, and kept in
-// OUTPUT/estimates so that --resume does not compute it again. Needs OpenCV (dataset files).
+// estimate of every pair is computed once, with the learned refinement off and infer's settings (its defaults,
+// or the options given, e.g. the live settings' iterations), and kept in OUTPUT/estimates so that --resume
+// does not compute it again. Needs OpenCV (dataset files).
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -11,6 +12,7 @@
 #include "mlg_stereo/cli/args.hpp"
 #include "mlg_stereo/cli/commands.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
+#include "mlg_stereo/common/frame_settings_table.hpp"
 #include "mlg_stereo/data/dataset_samples.hpp"
 #include "mlg_stereo/io/image_io.hpp"
 #include "mlg_stereo/io/pfm.hpp"
@@ -29,8 +31,15 @@ namespace fs = std::filesystem;
 using cli::UsageError;
 using cli::ValueError;
 
-const cli::ArgParser& parser() {
-  static const cli::ArgParser p({
+// The estimate pass's settings: infer's options, less the stages that run after the one trained and the
+// range, which is each pair's own.
+const std::vector<std::string>& estimate_setting_omissions() {
+  static const std::vector<std::string> omit = {"no-learned-refinement", "sgbm-averaging", "max-disp", "warm-start"};
+  return omit;
+}
+
+std::vector<cli::OptionSpec> options() {
+  std::vector<cli::OptionSpec> o = {
       {"model", "FILE", "the model file whose outputs the refinement learns to correct (required)"},
       {"output", "DIR", "run folder: estimates/, checkpoint.safetensors, train_log.csv, model.safetensors "
                         "(the input model with the refinement; required)"},
@@ -52,7 +61,15 @@ const cli::ArgParser& parser() {
       {"checkpoint-every", "N", "steps between checkpoints (default 100)"},
       {"threads", "N", "CPU threads (default: all cores)"},
       {"help", "", "show this help"},
-  });
+  };
+  // Settings of the estimate pass (infer's defaults otherwise).
+  const auto frame = cli::frame_setting_options(cli::SettingDefaults::CommandLine, {}, estimate_setting_omissions());
+  o.insert(o.end() - 1, frame.begin(), frame.end());
+  return o;
+}
+
+const cli::ArgParser& parser() {
+  static const cli::ArgParser p(options());
   return p;
 }
 
@@ -60,7 +77,9 @@ std::string usage() {
   return "usage: mlg_stereo train-refinement --model FILE --output DIR --dataset KIND:ROOT [...] [options]\n\n"
          "Trains the learned full-resolution refinement on the model's own outputs (its network is not changed)\n"
          "and writes OUTPUT/model.safetensors: the model with the refinement, which the mlg backend runs after\n"
-         "the SGBM fusion unless --no-learned-refinement (the node's learned_refinement) turns it off.\n\noptions:\n" +
+         "the SGBM fusion unless --no-learned-refinement (the node's learned_refinement) turns it off.\n"
+         "The estimates it corrects come from infer's settings (defaults, or --iters, --scale ... below); at a\n"
+         "live setting give the frames at the size it matches (pairs matched below full size are left out).\n\noptions:\n" +
          parser().help();
 }
 
@@ -82,11 +101,10 @@ RefinementTrainerOptions options_from_args(const cli::ParsedArgs& a) {
 
 // The model's estimate for one pair (learned refinement off), cached in `cache`; empty when the pair would be
 // matched below full resolution (the refinement runs on the matched images, so it trains on those alone).
-cv::Mat estimate_of(StereoMatcher& matcher, const StereoDatasetEntry& entry, const StereoDatasetSample& pair,
-                    const std::string& cache) {
+cv::Mat estimate_of(StereoMatcher& matcher, const MatchSettings& settings, const StereoDatasetEntry& entry,
+                    const StereoDatasetSample& pair, const std::string& cache) {
   if (fs::exists(cache)) return read_pfm(cache);
-  MatchOptions options;
-  options.learned_refinement = false;
+  MatchOptions options(settings);
   options.max_disparity = evaluation_disparity_range(entry, pair.left.cols);
   const auto match = match_frame(matcher, pair.left, pair.right, options).match;  // input_scale auto
   if (match.scale < 1.0) {
@@ -109,7 +127,7 @@ cv::Mat sgbm_of(StereoMatcher& sgbm, const StereoDatasetEntry& entry, const Ster
 }
 
 // sgbm: the fusion's SGBM where the refinement reads it, else null.
-std::vector<RefinementSample> load_pairs(StereoMatcher& matcher, StereoMatcher* sgbm,
+std::vector<RefinementSample> load_pairs(StereoMatcher& matcher, const MatchSettings& settings, StereoMatcher* sgbm,
                                          const std::vector<StereoDatasetEntry>& entries, bool labelled,
                                          const std::string& cache_dir, size_t* counter) {
   std::vector<RefinementSample> out;
@@ -117,7 +135,7 @@ std::vector<RefinementSample> load_pairs(StereoMatcher& matcher, StereoMatcher* 
     const auto pair = read_stereo_sample(entry);
     std::ostringstream cache;
     cache << cache_dir << "/" << std::setw(5) << std::setfill('0') << (*counter)++;
-    const auto estimate = estimate_of(matcher, entry, pair, cache.str() + ".pfm");
+    const auto estimate = estimate_of(matcher, settings, entry, pair, cache.str() + ".pfm");
     if (estimate.empty()) continue;
     RefinementSample s;
     s.name = entry.left;
@@ -147,6 +165,9 @@ int run(const cli::ParsedArgs& a) {
   const auto every = a.int_value("checkpoint-every", 100, 1, 100000000);
   const auto stop_after = a.int_value("stop-after", -1, 1, 100000000);
   configure_cpu_runtime(static_cast<int>(a.int_value("threads", 0, 0, 1024)));
+  auto settings = cli::frame_setting_values(a, cli::SettingDefaults::CommandLine, estimate_setting_omissions());
+  settings.learned_refinement = false;  // what is trained; the averaging after it stays off too
+  settings.sgbm_averaging = false;
   fs::create_directories(output + "/estimates");
 
   MatcherSpec spec;
@@ -156,11 +177,11 @@ int run(const cli::ParsedArgs& a) {
   size_t counter = 0;
   std::vector<RefinementSample> labelled, unlabelled;
   for (const auto& d : a.values("dataset")) {
-    auto more = load_pairs(*matcher, sgbm.get(), DatasetSamples::from_spec(d, 0).entries(), true, output + "/estimates", &counter);
+    auto more = load_pairs(*matcher, settings, sgbm.get(), DatasetSamples::from_spec(d, 0).entries(), true, output + "/estimates", &counter);
     std::move(more.begin(), more.end(), std::back_inserter(labelled));
   }
   if (!a.values("unlabelled").empty()) {
-    unlabelled = load_pairs(*matcher, sgbm.get(), UnlabelledSamples(a.values("unlabelled"), 0).entries(), false,
+    unlabelled = load_pairs(*matcher, settings, sgbm.get(), UnlabelledSamples(a.values("unlabelled"), 0).entries(), false,
                             output + "/estimates", &counter);
   }
   matcher.reset();
@@ -194,6 +215,7 @@ int run(const cli::ParsedArgs& a) {
   auto loaded = load_model(spec.model);
   auto metadata = loaded.metadata;
   metadata["refinement_trainer_options"] = refinement_trainer_options_to_json(options);
+  metadata["refinement_estimate_settings"] = describe_settings(settings);
   auto network = trainer.network();
   network->eval();
   save_model(output + "/model.safetensors", loaded.model, metadata, network);

@@ -45,6 +45,29 @@ TEST(TrainRefinementCli, StopsResumesAndWritesAModelTheBackendRuns) {
             mlg_stereo::test::read_file(dir.file("without/disparity.pfm")));
 }
 
+// The estimates the refinement learns to correct are infer's output at the settings given (here the live
+// settings' one iteration), the learned refinement left out: the same file to the byte as infer writes.
+TEST(TrainRefinementCli, EstimatesAreInfersOutputAtTheSettingsGiven) {
+  if (!fs::exists(kShipped)) GTEST_SKIP() << kShipped << " is absent";
+  const mlg_stereo::test::ScratchDir dir;
+  const auto scenes = dir.file("scenes"), run = dir.file("run");
+  ASSERT_EQ(run_cli("scenes --out " + scenes + " --count 1 --size 128x96 --max-disp 16 --seed 5").code, 0);
+  auto r = run_cli("train-refinement --model " + kShipped + " --output " + run + " --dataset middeval3:" + scenes +
+                   " --steps 2 --stop-after 1 --channels 4 --crop 32 --threads 2 --iters 1 --refine 0");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string infer = "infer --model " + kShipped + " --left " + scenes + "/scene_000/im0.png --right " + scenes +
+                            "/scene_000/im1.png --max-disp 16 --threads 2 --no-learned-refinement --refine 0 --out ";
+  ASSERT_EQ(run_cli(infer + dir.file("one") + " --iters 1").code, 0);
+  ASSERT_EQ(run_cli(infer + dir.file("eight") + " --iters 8").code, 0);
+  const auto estimate = mlg_stereo::test::read_file(run + "/estimates/00000.pfm");
+  EXPECT_EQ(estimate, mlg_stereo::test::read_file(dir.file("one/disparity.pfm")));
+  EXPECT_NE(estimate, mlg_stereo::test::read_file(dir.file("eight/disparity.pfm")));
+  r = run_cli("train-refinement --model " + kShipped + " --output " + dir.file("bad") + " --dataset middeval3:" +
+              scenes + " --iters 0");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("--iters"), std::string::npos) << r.output;
+}
+
 TEST(TrainRefinementCli, ErrorsNameTheOptionFileOrFolder) {
   const mlg_stereo::test::ScratchDir dir;
   auto r = run_cli("train-refinement --model " + kShipped + " --output " + dir.file("run"));
