@@ -85,6 +85,11 @@
           output="screen" respawn="$(arg respawn)">
       <env name="OMP_WAIT_POLICY" value="$(arg omp_wait_policy)"/>
       <env name="GOMP_SPINCOUNT" value="$(arg omp_spin_count)"/>
+      <!-- One malloc arena: the frames run on the node's worker thread, the model is loaded on another, and
+           glibc's per-thread arenas give freed heaps back to the system, to be faulted in again (a frame on a
+           second thread: ~6000 page faults and 205 ms against 150 with one arena in bench; through ROS 5.9-6.1
+           Hz against 5.7-5.9, within this host's spread; docs/performance.md "Wait policy") -->
+      <env name="MALLOC_ARENA_MAX" value="1"/>
     </node>
     <node pkg="nodelet" type="nodelet" name="stereo_depth" output="screen" respawn="$(arg respawn)"
           args="load mlg_stereo/stereo_depth $(arg manager)">

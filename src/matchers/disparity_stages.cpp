@@ -13,6 +13,20 @@
 #include "mlg_stereo/matchers/sgbm_matcher.hpp"
 
 namespace mlg_stereo {
+
+const CensusViews& frame_census(StageFrame& frame) {
+  auto& c = frame.census;
+  const auto same = [](const cv::Mat& a, const cv::Mat& b) {
+    return a.data == b.data && a.size() == b.size() && a.step == b.step && a.type() == b.type();
+  };
+  if (!c.views || !same(c.left, frame.grey_left) || !same(c.right, frame.grey_right)) {
+    c.views = std::make_shared<const CensusViews>(census_views(frame.grey_left, frame.grey_right));
+    c.left = frame.grey_left;
+    c.right = frame.grey_right;
+  }
+  return *c.views;
+}
+
 namespace {
 
 class BandRefinementStage : public DisparityStage {
@@ -22,7 +36,8 @@ class BandRefinementStage : public DisparityStage {
   void apply(StageFrame& frame, const MatchOptions& options) override {
     GuidedRefinementOptions refine;
     refine.radius = options.refinement_radius;
-    frame.disparity = refine_in_band(frame.grey_left, frame.grey_right, frame.disparity, refine).disparity;
+    frame.disparity =
+        refine_in_band(frame.grey_left, frame.grey_right, frame.disparity, refine, &frame_census(frame)).disparity;
   }
 };
 
@@ -34,7 +49,8 @@ class SgbmFusionStage : public DisparityStage {
   void apply(StageFrame& frame, const MatchOptions&) override {
     if (!sgbm_) sgbm_ = fusion_sgbm_matcher(preset_);  // made on first use, kept for the next frames
     frame.sgbm = fusion_sgbm_disparity(*sgbm_, frame.grey_left, frame.grey_right, frame.max_disparity);
-    frame.disparity = fuse_with_sgbm(frame.grey_left, frame.grey_right, frame.disparity, frame.sgbm).disparity;
+    frame.disparity =
+        fuse_with_sgbm(frame.grey_left, frame.grey_right, frame.disparity, frame.sgbm, {}, &frame_census(frame)).disparity;
   }
 
  private:
@@ -55,7 +71,8 @@ class SgbmAveragingStage : public DisparityStage {
     // The limit in the frame's px: the disparity's width against the input's.
     const int input_cols = frame.input_left.empty() ? frame.disparity.cols : frame.input_left.cols;
     o.agreement_px = kAgreementInputPx * frame.disparity.cols / input_cols;
-    frame.disparity = average_with_sgbm(frame.grey_left, frame.grey_right, frame.disparity, frame.sgbm, o);
+    frame.disparity =
+        average_with_sgbm(frame.grey_left, frame.grey_right, frame.disparity, frame.sgbm, o, &frame_census(frame));
   }
 };
 

@@ -69,12 +69,15 @@ namespace {
 struct WindowCosts {
   cv::Mat estimate, sgbm;
 };
-WindowCosts window_census_costs(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate, const cv::Mat& sgbm,
-                                int window) {
-  const auto cl = detail::census_7x7(left), cr = detail::census_7x7(right);
+WindowCosts window_census_costs(const char* caller, const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate,
+                                const cv::Mat& sgbm, int window, const CensusViews* census) {
+  if (census) check_census(caller, *census, left.cols, left.rows);
+  const CensusViews own = census ? CensusViews{} : census_views(left, right);
+  const CensusViews& views = census ? *census : own;
   cv::Mat candidate = estimate.clone();
   sgbm.copyTo(candidate, sgbm == sgbm);  // where SGBM is not NaN
-  WindowCosts c{detail::census_cost_of_field(cl, cr, estimate), detail::census_cost_of_field(cl, cr, candidate)};
+  WindowCosts c{detail::census_cost_of_field(views.left, views.right, estimate),
+                detail::census_cost_of_field(views.left, views.right, candidate)};
   const cv::Size box(window, window);
   cv::blur(c.estimate, c.estimate, box, cv::Point(-1, -1), cv::BORDER_REPLICATE);
   cv::blur(c.sgbm, c.sgbm, box, cv::Point(-1, -1), cv::BORDER_REPLICATE);
@@ -84,9 +87,9 @@ WindowCosts window_census_costs(const cv::Mat& left, const cv::Mat& right, const
 }  // namespace
 
 SgbmFusion fuse_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate, const cv::Mat& sgbm,
-                          const SgbmFusionOptions& options) {
+                          const SgbmFusionOptions& options, const CensusViews* census) {
   validate(left, right, estimate, sgbm, options);
-  const WindowCosts costs = window_census_costs(left, right, estimate, sgbm, options.window);
+  const WindowCosts costs = window_census_costs("fuse_with_sgbm", left, right, estimate, sgbm, options.window, census);
   const cv::Mat &cost_estimate = costs.estimate, &cost_sgbm = costs.sgbm;
 
   SgbmFusion out;
@@ -108,7 +111,7 @@ SgbmFusion fuse_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::M
 }
 
 cv::Mat average_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, const cv::Mat& sgbm,
-                          const SgbmAveragingOptions& o) {
+                          const SgbmAveragingOptions& o, const CensusViews* census) {
   validate_views("average_with_sgbm", "disparity", left, right, disparity, sgbm, o.window);
   if (!(o.agreement_px >= 0)) {
     throw std::invalid_argument("average_with_sgbm: agreement_px " + std::to_string(o.agreement_px) + " below 0");
@@ -117,7 +120,7 @@ cv::Mat average_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::M
     throw std::invalid_argument("average_with_sgbm: sgbm_weight " + std::to_string(o.sgbm_weight) + " outside 0..1");
   }
   if (!std::isfinite(o.census_margin)) throw std::invalid_argument("average_with_sgbm: census_margin must be finite");
-  const WindowCosts costs = window_census_costs(left, right, disparity, sgbm, o.window);
+  const WindowCosts costs = window_census_costs("average_with_sgbm", left, right, disparity, sgbm, o.window, census);
   cv::Mat out = disparity.clone();
   const float w = static_cast<float>(o.sgbm_weight), limit = static_cast<float>(o.agreement_px);
   const float margin = static_cast<float>(o.census_margin);

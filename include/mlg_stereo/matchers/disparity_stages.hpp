@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "mlg_stereo/common/stage_names.hpp"
+#include "mlg_stereo/matchers/guided_refinement.hpp"
 #include "mlg_stereo/matchers/stereo_matcher.hpp"
 
 namespace mlg_stereo {
@@ -25,7 +26,17 @@ struct StageFrame {
   int max_disparity = 0;          // the searched range, px of that resolution
   cv::Mat sgbm;                   // CV_32FC1: SGBM's disparity where the fusion ran at this resolution, else empty
   cv::Mat input_left, input_right;  // the input images (any type match() takes), for upsampling_to_input
+  // The census of the grey views, made by the first stage that matches them (frame_census) and kept for the
+  // others; `left` and `right` hold the views it was made from, so their buffers stay theirs while it is kept.
+  struct CensusCache {
+    cv::Mat left, right;
+    std::shared_ptr<const CensusViews> views;
+  } census;
 };
+
+// The census of frame.grey_left / grey_right: the cached one while the frame still holds the same views, else
+// made now and cached (band refinement, fusion and averaging match the same two views: once a frame).
+const CensusViews& frame_census(StageFrame& frame);
 
 class DisparityStage {
  public:

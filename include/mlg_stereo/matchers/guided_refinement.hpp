@@ -31,10 +31,21 @@ struct GuidedRefinement {
   int64_t refined_pixels = 0;
 };
 
+// The 7x7 census (detail::census_7x7) of both views of a pair: the band refinement, the SGBM fusion and the
+// averaging all match the same two views, so a frame computes it once and hands it to each.
+struct CensusViews {
+  std::vector<uint64_t> left, right;
+  int width = 0, height = 0;
+};
+CensusViews census_views(const cv::Mat& left, const cv::Mat& right);
+// Throws std::invalid_argument naming `caller` unless `census` is of a width x height pair.
+void check_census(const char* caller, const CensusViews& census, int width, int height);
+
 // left, right: CV_8UC1 grey, same size; estimate: CV_32FC1 of that size in px (NaN = no estimate, left as
-// is). Throws std::invalid_argument naming the argument that is wrong.
+// is); census: the views' census_views(), or null to compute it here (the same result). Throws
+// std::invalid_argument naming the argument that is wrong.
 GuidedRefinement refine_in_band(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate,
-                                const GuidedRefinementOptions& options);
+                                const GuidedRefinementOptions& options, const CensusViews* census = nullptr);
 
 namespace detail {
 

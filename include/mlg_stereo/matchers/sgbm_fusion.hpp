@@ -10,6 +10,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "mlg_stereo/matchers/guided_refinement.hpp"
+
 namespace mlg_stereo {
 
 struct SgbmFusionOptions {
@@ -23,10 +25,11 @@ struct SgbmFusion {
   int64_t sgbm_pixels = 0;
 };
 
-// left, right: CV_8UC1 grey, same size; estimate, sgbm: CV_32FC1 of that size in px (NaN = no estimate).
+// left, right: CV_8UC1 grey, same size; estimate, sgbm: CV_32FC1 of that size in px (NaN = no estimate);
+// census: the views' census_views() (guided_refinement.hpp), or null to compute it here (the same result).
 // Throws std::invalid_argument naming the argument that is wrong.
 SgbmFusion fuse_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate, const cv::Mat& sgbm,
-                          const SgbmFusionOptions& options = {});
+                          const SgbmFusionOptions& options = {}, const CensusViews* census = nullptr);
 
 struct SgbmAveragingOptions {
   double agreement_px = 4.0;  // averaged only where the two differ by less than this (px of the images)
@@ -42,10 +45,10 @@ struct SgbmAveragingOptions {
 // * disparity + sgbm_weight * SGBM; elsewhere `disparity` unchanged. Two matchers whose errors are partly
 // independent: their mean is more precise than either where they agree (docs/training.md, "SGBM averaging");
 // where they disagree by more, or SGBM matches worse, one of them is wrong and averaging would put both
-// wrong. left, right: CV_8UC1 grey; disparity, sgbm: CV_32FC1 of that size, px (NaN = none). Throws
-// std::invalid_argument naming the argument that is wrong.
+// wrong. left, right: CV_8UC1 grey; disparity, sgbm: CV_32FC1 of that size, px (NaN = none); census as for
+// fuse_with_sgbm. Throws std::invalid_argument naming the argument that is wrong.
 cv::Mat average_with_sgbm(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, const cv::Mat& sgbm,
-                          const SgbmAveragingOptions& options = {});
+                          const SgbmAveragingOptions& options = {}, const CensusViews* census = nullptr);
 
 namespace detail {
 

@@ -2,12 +2,18 @@
 // Hamming distance counted from the images' pixels directly, and the choice on a textured pair with an
 // exactly known disparity where either candidate is wrong in a known region. The averaging with SGBM after
 // the learned refinement against the rule computed pixel by pixel, and on errors of known spread.
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "mlg_stereo/matchers/disparity_stages.hpp"
 #include "mlg_stereo/matchers/guided_refinement.hpp"
 #include "mlg_stereo/matchers/sgbm_fusion.hpp"
 #include "../test_support.hpp"
@@ -213,6 +219,73 @@ TEST(SgbmAveraging, RejectsWrongInputsNamingThem) {
   SgbmAveragingOptions heavy;
   heavy.sgbm_weight = 1.5;
   test::expect_error([&] { average_with_sgbm(left, right, d, d, heavy); }, "average_with_sgbm: sgbm_weight", {"0..1"});
+}
+
+}  // namespace
+}  // namespace mlg_stereo
+
+namespace mlg_stereo {
+namespace {
+
+bool same_pixels(const cv::Mat& a, const cv::Mat& b) {
+  return a.size() == b.size() && a.type() == b.type() &&
+         std::equal(a.datastart, a.dataend, b.datastart);  // NaN-safe: compares the bytes
+}
+
+// The census a frame computes once and hands to the band refinement, the fusion and the averaging gives each
+// the result it computes on its own, to the byte; one of the wrong size is refused naming the function.
+TEST(CensusViews, HandedInGivesEachStageItsOwnResult) {
+  cv::Mat left, right;
+  make_pair(left, right);
+  cv::Mat estimate(left.size(), CV_32FC1), sgbm(left.size(), CV_32FC1);
+  cv::randu(estimate, kTrue - 3.0, kTrue + 3.0);
+  cv::randu(sgbm, kTrue - 2.0, kTrue + 2.0);
+  sgbm(cv::Rect(30, 10, 20, 20)).setTo(kNaN);
+  const CensusViews census = census_views(left, right);
+  EXPECT_EQ(census.left, detail::census_7x7(left));
+  EXPECT_EQ(census.right, detail::census_7x7(right));
+  GuidedRefinementOptions band;
+  const auto refined = refine_in_band(left, right, estimate, band, &census);
+  EXPECT_GT(refined.refined_pixels, 1000);
+  EXPECT_TRUE(same_pixels(refined.disparity, refine_in_band(left, right, estimate, band).disparity));
+  const auto fused = fuse_with_sgbm(left, right, estimate, sgbm, {}, &census);
+  EXPECT_GT(fused.sgbm_pixels, 1000);
+  EXPECT_TRUE(same_pixels(fused.disparity, fuse_with_sgbm(left, right, estimate, sgbm).disparity));
+  const cv::Mat averaged = average_with_sgbm(left, right, estimate, sgbm, {}, &census);
+  EXPECT_FALSE(same_pixels(averaged, estimate));
+  EXPECT_TRUE(same_pixels(averaged, average_with_sgbm(left, right, estimate, sgbm)));
+
+  const CensusViews small = census_views(left(cv::Rect(0, 0, 80, 40)).clone(), right(cv::Rect(0, 0, 80, 40)).clone());
+  for (const auto& call : std::vector<std::pair<std::string, std::function<void()>>>{
+           {"refine_in_band", [&] { refine_in_band(left, right, estimate, band, &small); }},
+           {"fuse_with_sgbm", [&] { fuse_with_sgbm(left, right, estimate, sgbm, {}, &small); }},
+           {"average_with_sgbm", [&] { average_with_sgbm(left, right, estimate, sgbm, {}, &small); }}}) {
+    try {
+      call.second();
+      ADD_FAILURE() << call.first << " took a census of 80x40 for 160x80 views";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(call.first + ": census of 80x40"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// A frame's census is made once while it holds the same views and made again for new ones.
+TEST(CensusViews, FrameCensusIsKeptForTheSameViewsOnly) {
+  cv::Mat left, right;
+  make_pair(left, right);
+  StageFrame frame;
+  frame.grey_left = left;
+  frame.grey_right = right;
+  const CensusViews* first = &frame_census(frame);
+  EXPECT_EQ(first, &frame_census(frame));
+  EXPECT_EQ(first->left, detail::census_7x7(left));
+  cv::Mat other;
+  cv::flip(left, other, 1);  // a new buffer, as the upsampling's views are
+  frame.grey_left = other;
+  const CensusViews& again = frame_census(frame);
+  EXPECT_EQ(again.left, detail::census_7x7(other));
+  EXPECT_NE(again.left, detail::census_7x7(left));
+  EXPECT_EQ(again.right, detail::census_7x7(right));
 }
 
 }  // namespace
