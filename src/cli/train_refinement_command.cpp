@@ -99,14 +99,15 @@ RefinementTrainerOptions options_from_args(const cli::ParsedArgs& a) {
   return o;
 }
 
-// The model's estimate for one pair (learned refinement off), cached in `cache`; empty when the pair would be
-// matched below full resolution (the refinement runs on the matched images, so it trains on those alone).
+// The model's estimate for one pair at `settings` (the learned refinement off), cached in `cache`; empty when
+// the pair would be matched below full resolution (the refinement runs on the matched images, so it trains on
+// those alone).
 cv::Mat estimate_of(StereoMatcher& matcher, const MatchSettings& settings, const StereoDatasetEntry& entry,
                     const StereoDatasetSample& pair, const std::string& cache) {
   if (fs::exists(cache)) return read_pfm(cache);
   MatchOptions options(settings);
   options.max_disparity = evaluation_disparity_range(entry, pair.left.cols);
-  const auto match = match_frame(matcher, pair.left, pair.right, options).match;  // input_scale auto
+  const auto match = match_frame(matcher, pair.left, pair.right, options).match;  // the settings' scale (auto)
   if (match.scale < 1.0) {
     std::cerr << "warning: " << entry.left << ": matched at scale " << match.scale
               << " (range " << options.max_disparity << " px beyond the model's trained one): left out\n";
