@@ -16,6 +16,7 @@
 #include "mlg_stereo/common/cpu_autocast.hpp"
 #include "mlg_stereo/common/setting_ranges.hpp"
 #include "mlg_stereo/common/frame_settings_table.hpp"
+#include "mlg_stereo/common/share_paths.hpp"
 #include "mlg_stereo/common/stage_names.hpp"
 #include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/cli/args.hpp"
@@ -50,8 +51,8 @@ const std::vector<std::string> kOwnOptions{"iters", "warm-start"};
 
 std::vector<cli::OptionSpec> options() {
   std::vector<cli::OptionSpec> o{
-      {"config", "NAME", "configuration with random weights (default tiny)"},
-      {"model", "FILE", "a model file instead"},
+      {"config", "NAME", "a configuration with random weights instead of the shipped default model"},
+      {"model", "FILE", "a model file instead of the shipped default model (what infer runs)"},
       {"size", "WxH", "input size (repeatable; default 640x480)", true},
       {"iters", "N", "iteration count, " + cli::range_text(ranges::kMinIterations, ranges::kMaxIterations) +
                          " (repeatable: a case each; default 8)", true},
@@ -92,7 +93,8 @@ const cli::ArgParser& parser() {
 std::string usage() {
   return "usage: mlg_stereo bench [--config NAME | --model FILE] [--size WxH ...] [--iters N ...] [options]\n\n"
          "Times each stage (median of --runs after one warm-up), the whole pass, peak memory (resident on the CPU,\n"
-         "allocated on CUDA), and SGBM on the same frames. Without --left/--right it synthesises a textured pair.\n\n"
+         "allocated on CUDA), and SGBM on the same frames, of the shipped default model (what infer runs) unless\n"
+         "--model or --config names another. Without --left/--right it synthesises a textured pair.\n\n"
          "options:\n" + parser().help();
 }
 
@@ -110,7 +112,7 @@ struct CaseResult {
 };
 
 struct BenchSettings {
-  std::string config = "tiny", model, device = "cpu", left, right, json;
+  std::string config, model, device = "cpu", left, right, json;  // neither: the shipped default model
   std::string sgbm_preset = "stereo_image_proc", fusion_sgbm_preset = "opencv";  // (builds with OpenCV)
   std::vector<Case> cases;
   MatchSettings options;  // iterations per case
@@ -126,8 +128,9 @@ BenchSettings read_settings(const cli::ParsedArgs& a) {
   if (a.has("model") && a.has("config")) throw UsageError("give --model or --config, not both");
   if (a.has("left") != a.has("right")) throw UsageError("give both --left and --right, or neither");
   BenchSettings s;
-  s.config = a.value("config", "tiny");
+  s.config = a.value("config");
   s.model = a.value("model");
+  if (s.config.empty() && s.model.empty()) s.model = require_default_model();  // as infer: time what it runs
   s.device = cli::device_value(a);
   s.left = a.value("left");
   s.right = a.value("right");

@@ -4,6 +4,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <stdexcept>
 
 #include "mlg_stereo/common/split_list.hpp"
 
@@ -55,6 +56,29 @@ std::vector<std::string> share_directories() {
   if (!binary.empty() && inside(binary, MLG_BUILD_DIR_FOR_DATA)) add_if_dir(dirs, MLG_SOURCE_DIR_FOR_DATA);
 #endif
   return dirs;
+}
+
+std::string find_default_model(std::string* searched) { return find_shipped_model(kDefaultModelFile, searched); }
+
+std::string find_shipped_model(const std::string& file, std::string* searched) {
+  for (const std::string& dir : share_directories()) {
+    const auto candidate = std::filesystem::path(dir) / "models" / file;
+    if (searched) *searched += (searched->empty() ? "" : ", ") + candidate.string();
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(candidate, ec)) return candidate.string();
+  }
+  return "";
+}
+
+std::string require_default_model() {
+  std::string searched;
+  const auto path = find_default_model(&searched);
+  if (path.empty()) {
+    throw std::runtime_error("the default model file is missing (looked for " + (searched.empty() ? "none" : searched) +
+                             "): pass a model file (--model, or the node's model parameter), or a configuration "
+                             "name for random weights");
+  }
+  return path;
 }
 
 }  // namespace mlg_stereo

@@ -1,5 +1,4 @@
 // create_matcher(): the one place that maps a backend name to its implementation.
-#include <filesystem>
 #include <stdexcept>
 #include <utility>
 
@@ -39,27 +38,5 @@ std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec) {
   throw std::runtime_error("unknown matcher backend '" + spec.backend + "' (allowed: " + matcher_backends_text() + ")");
 }
 
-std::string find_default_model(std::string* searched) { return find_shipped_model(kDefaultModelFile, searched); }
-
-std::string find_shipped_model(const std::string& file, std::string* searched) {
-  for (const std::string& dir : share_directories()) {
-    const auto candidate = std::filesystem::path(dir) / "models" / file;
-    if (searched) *searched += (searched->empty() ? "" : ", ") + candidate.string();
-    std::error_code ec;
-    if (std::filesystem::is_regular_file(candidate, ec)) return candidate.string();
-  }
-  return "";
-}
-
-std::string require_default_model() {
-  std::string searched;
-  const auto path = find_default_model(&searched);
-  if (path.empty()) {
-    throw std::runtime_error("the default model file is missing (looked for " + (searched.empty() ? "none" : searched) +
-                             "): pass a model file (--model, or the node's model parameter), or a configuration "
-                             "name for random weights");
-  }
-  return path;
-}
 
 }  // namespace mlg_stereo

@@ -15,4 +15,18 @@ namespace mlg_stereo {
 //  3. the source tree, only while that binary lies inside this build's own folder (a developer's build).
 std::vector<std::string> share_directories();
 
+// The shipped model files (models/ beside the configurations): the default (what an empty model path means) and
+// the one distilled for a live camera's settings (matchers/stereo_stream.hpp live_camera), which
+// stereo_depth.launch and `mlg_stereo stream` run.
+constexpr const char* kDefaultModelFile = "mlg_stereo_default.safetensors";
+constexpr const char* kLiveModelFile = "mlg_stereo_live.safetensors";
+
+// models/FILE in the first share folder that has one (the folders searched for configurations, in the same
+// order); empty when none does. `searched` receives the candidates tried.
+std::string find_shipped_model(const std::string& file, std::string* searched = nullptr);
+// find_shipped_model(kDefaultModelFile).
+std::string find_default_model(std::string* searched = nullptr);
+// The same, or std::runtime_error listing the places searched and what to pass instead.
+std::string require_default_model();
+
 }  // namespace mlg_stereo

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "mlg_stereo/common/frame_settings_table.hpp"
+#include "mlg_stereo/common/share_paths.hpp"
 
 namespace mlg_stereo {
 
@@ -90,18 +91,6 @@ std::string matcher_backends_text();
 // that a node fails at start rather than on its first frame.
 std::unique_ptr<StereoMatcher> create_matcher(const MatcherSpec& spec);
 
-// The shipped model files (models/ beside the configurations): the default (what an empty model path means) and
-// the one distilled for a live camera's settings (matchers/stereo_stream.hpp live_camera), which
-// stereo_depth.launch and `mlg_stereo stream` run.
-constexpr const char* kDefaultModelFile = "mlg_stereo_default.safetensors";
-constexpr const char* kLiveModelFile = "mlg_stereo_live.safetensors";
-
-// models/FILE in the first share folder that has one (the folders searched for configurations, in the same
-// order); empty when none does. `searched` receives the candidates tried.
-std::string find_shipped_model(const std::string& file, std::string* searched = nullptr);
-// find_shipped_model(kDefaultModelFile).
-std::string find_default_model(std::string* searched = nullptr);
-// The same, or std::runtime_error listing the places searched and what to pass instead.
-std::string require_default_model();
+// The shipped model files and their lookup (kDefaultModelFile, find_default_model, ...): common/share_paths.hpp.
 
 }  // namespace mlg_stereo

@@ -280,6 +280,19 @@ TEST_F(ToolCli, ComputeOptionsAreCheckedAlikeByEveryCommand) {
   }
 }
 
+// Without --model or --config bench times what infer runs: the shipped default model.
+TEST_F(ToolCli, BenchTimesTheShippedDefaultModelUnlessTold) {
+  const std::string shipped = std::string(MLG_SOURCE_DIR) + "/models/mlg_stereo_default.safetensors";
+  if (!std::filesystem::exists(shipped)) GTEST_SKIP() << shipped << " is absent";
+  auto r = run_cli("bench --size 64x64 --iters 1 --runs 1 --no-sgbm --threads 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("tiny_fast (" ), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("mlg_stereo_default.safetensors"), std::string::npos) << r.output;
+  r = run_cli("bench --config tiny --size 64x64 --iters 1 --runs 1 --no-sgbm --threads 2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("mlg_stereo_default.safetensors"), std::string::npos) << r.output;
+}
+
 TEST_F(ToolCli, BenchReportsEveryStageAndTheSgbmRatio) {
   const auto json = file("bench.json");
   const auto r = run_cli("bench --config tiny --size 128x96 --iters 1 --iters 2 --runs 1 --threads 2 --json " + json);
