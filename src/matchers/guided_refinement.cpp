@@ -306,19 +306,22 @@ CensusViews census_views(const cv::Mat& left, const cv::Mat& right) {
   return CensusViews{detail::census_7x7(left), detail::census_7x7(right), left.cols, left.rows};
 }
 
-void check_census(const char* caller, const CensusViews& census, int width, int height) {
-  const size_t n = static_cast<size_t>(width) * height;
-  if (census.width != width || census.height != height || census.left.size() != n || census.right.size() != n) {
-    throw std::invalid_argument(std::string(caller) + ": census of " + std::to_string(census.width) + "x" +
-                                std::to_string(census.height) + " for views of " + std::to_string(width) + "x" +
-                                std::to_string(height));
+const CensusViews& census_or_own(const char* caller, const cv::Mat& left, const cv::Mat& right,
+                                 const CensusViews* census, CensusViews& own) {
+  if (!census) return own = census_views(left, right);
+  const size_t n = static_cast<size_t>(left.cols) * left.rows;
+  if (census->width != left.cols || census->height != left.rows || census->left.size() != n ||
+      census->right.size() != n) {
+    throw std::invalid_argument(std::string(caller) + ": census of " + std::to_string(census->width) + "x" +
+                                std::to_string(census->height) + " for views of " + std::to_string(left.cols) + "x" +
+                                std::to_string(left.rows));
   }
+  return *census;
 }
 
 GuidedRefinement refine_in_band(const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate,
                                 const GuidedRefinementOptions& options, const CensusViews* census) {
   validate(left, right, estimate, options);
-  if (census) check_census("refine_in_band", *census, left.cols, left.rows);
   GuidedRefinement out;
   out.disparity = estimate.clone();
   out.refined = cv::Mat::zeros(estimate.size(), CV_8UC1);
@@ -327,8 +330,8 @@ GuidedRefinement refine_in_band(const cv::Mat& left, const cv::Mat& right, const
   const auto band = detail::band_around(estimate, options);
   // Named, not temporaries: the costs live in the thread's workspace, and g++ 14 warns of a dangling
   // reference when a reference-returning call takes temporaries.
-  const CensusViews own = census ? CensusViews{} : census_views(left, right);
-  const CensusViews& c = census ? *census : own;
+  CensusViews own;
+  const CensusViews& c = census_or_own("refine_in_band", left, right, census, own);
   const auto& S = aggregated_costs(c.left, c.right, band, W, H, options);
   cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {  // rows are independent
     for (int y = rows.start; y < rows.end; ++y) {

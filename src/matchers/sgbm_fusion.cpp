@@ -71,9 +71,8 @@ struct WindowCosts {
 };
 WindowCosts window_census_costs(const char* caller, const cv::Mat& left, const cv::Mat& right, const cv::Mat& estimate,
                                 const cv::Mat& sgbm, int window, const CensusViews* census) {
-  if (census) check_census(caller, *census, left.cols, left.rows);
-  const CensusViews own = census ? CensusViews{} : census_views(left, right);
-  const CensusViews& views = census ? *census : own;
+  CensusViews own;
+  const CensusViews& views = census_or_own(caller, left, right, census, own);
   cv::Mat candidate = estimate.clone();
   sgbm.copyTo(candidate, sgbm == sgbm);  // where SGBM is not NaN
   WindowCosts c{detail::census_cost_of_field(views.left, views.right, estimate),

@@ -38,8 +38,10 @@ struct CensusViews {
   int width = 0, height = 0;
 };
 CensusViews census_views(const cv::Mat& left, const cv::Mat& right);
-// Throws std::invalid_argument naming `caller` unless `census` is of a width x height pair.
-void check_census(const char* caller, const CensusViews& census, int width, int height);
+// What a stage matches with: `census` when given (std::invalid_argument naming `caller` unless it is of the
+// views' size), else the views' own census, made into `own`.
+const CensusViews& census_or_own(const char* caller, const cv::Mat& left, const cv::Mat& right,
+                                 const CensusViews* census, CensusViews& own);
 
 // left, right: CV_8UC1 grey, same size; estimate: CV_32FC1 of that size in px (NaN = no estimate, left as
 // is); census: the views' census_views(), or null to compute it here (the same result). Throws
