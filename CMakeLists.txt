@@ -17,10 +17,30 @@ endif()
 
 option(MLG_STEREO_WITH_ROS "Build the ROS 1 nodelet when catkin is found" ON)
 option(MLG_STEREO_BUILD_TESTS "Build the unit tests" ON)
+option(MLG_STEREO_OPENMP "Compile with OpenMP where libtorch's ATen uses it (our kernels' at::parallel_for)" ON)
 
 find_package(Torch REQUIRED)
 find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d)
 find_package(Threads REQUIRED)
+# at::parallel_for is a header template: without _OPENMP in our own translation units it runs the whole range
+# on the calling thread, so every kernel of ours (attention, volumes, norms, refinement) used one core of two.
+set(MLG_OPENMP_LIBS "")
+if(MLG_STEREO_OPENMP)
+  set(MLG_ATEN_OPENMP "")
+  foreach(dir ${TORCH_INCLUDE_DIRS})
+    if(NOT MLG_ATEN_OPENMP AND EXISTS "${dir}/ATen/Config.h")
+      file(STRINGS "${dir}/ATen/Config.h" MLG_ATEN_OPENMP REGEX "define AT_PARALLEL_OPENMP 1")
+    endif()
+  endforeach()
+  if(MLG_ATEN_OPENMP)
+    find_package(OpenMP COMPONENTS CXX)
+    if(OpenMP_CXX_FOUND)
+      set(MLG_OPENMP_LIBS OpenMP::OpenMP_CXX)
+    else()
+      message(WARNING "libtorch uses OpenMP but no OpenMP was found: our kernels will run on one thread")
+    endif()
+  endif()
+endif()
 
 set(MLG_WITH_ROS OFF)
 if(MLG_STEREO_WITH_ROS)
@@ -56,7 +76,8 @@ file(GLOB_RECURSE TRAINING_SOURCES CONFIGURE_DEPENDS src/training/*.cpp)
 file(GLOB_RECURSE EVALUATION_SOURCES CONFIGURE_DEPENDS src/evaluation/*.cpp)
 
 # libtorch only, each on the one before: JSON, share paths, device/precision/threads, setting ranges;
-mlg_library(mlg_stereo_common SOURCES ${COMMON_SOURCES} LIBS ${TORCH_LIBRARIES} Threads::Threads ${CMAKE_DL_LIBS})
+mlg_library(mlg_stereo_common SOURCES ${COMMON_SOURCES} LIBS ${TORCH_LIBRARIES} ${MLG_OPENMP_LIBS} Threads::Threads
+  ${CMAKE_DL_LIBS})
 # safetensors, torch.save reader, DINOv2 import, strict state-dict loading;
 mlg_library(mlg_stereo_weights SOURCES ${WEIGHTS_SOURCES} LIBS mlg_stereo_common PCH_FROM mlg_stereo_common)
 # the MLG-Stereo network modules, the model and its file format;

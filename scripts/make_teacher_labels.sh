@@ -7,14 +7,15 @@
 # (im0.png, im1.png, disp0GT.pfm with inf = unknown, calib.txt), for `mlg_stereo train --dataset
 # middeval3:DIR`. Never written into the repository: the default folder is a cache.
 # Usage: bash scripts/make_teacher_labels.sh [OUT_DIR] [-- extra infer options]
-# Needs a build (scripts/build.sh), python3-opencv, ../shared/data.
+# Needs a build (scripts/build.sh, or MLG_STEREO=path), python3-opencv, ../shared/data.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-$HOME/.cache/mlg_stereo/teacher_labels}"
 shift || true
 [ "${1:-}" = "--" ] && shift
 EXTRA=("$@")
-MLG=build/devel/lib/mlg_stereo/mlg_stereo
+# MLG_STEREO names another binary (a copy, so that a rebuild during a long run leaves the teacher as it was).
+MLG=${MLG_STEREO:-build/devel/lib/mlg_stereo/mlg_stereo}
 [ -x "$MLG" ] || MLG=build/bin/mlg_stereo
 DATA=../shared/data
 [ -d "$DATA" ] || { echo "make_teacher_labels.sh: $DATA is absent: the unlabelled pairs live there" >&2; exit 1; }

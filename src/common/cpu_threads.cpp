@@ -3,6 +3,7 @@
 #include <dlfcn.h>
 
 #include <algorithm>
+#include <atomic>
 #include <mutex>
 #include <thread>
 
@@ -34,6 +35,12 @@ void release_freed_memory() {
 #ifdef __GLIBC__
   malloc_trim(0);
 #endif
+}
+
+int kernel_threads(int items) {
+  std::atomic<int> chunks{0};  // at::parallel_for gives each thread of the team one chunk at most
+  at::parallel_for(0, items, 1, [&](int64_t, int64_t) { ++chunks; });
+  return chunks.load();
 }
 
 int configure_cpu_runtime(int threads) {

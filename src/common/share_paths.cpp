@@ -74,7 +74,11 @@ std::string require_default_model() {
   std::string searched;
   const auto path = find_default_model(&searched);
   if (path.empty()) {
-    throw std::runtime_error("the default model file is missing (looked for " + (searched.empty() ? "none" : searched) +
+    // No candidate at all means no share folder: say where one is looked for.
+    const std::string where = searched.empty() ? "no share folder: neither $MLG_STEREO_SHARE_DIR nor "
+                                                 "share/mlg_stereo beside this binary's folder exists"
+                                               : "looked for " + searched;
+    throw std::runtime_error("the default model file " + std::string(kDefaultModelFile) + " is missing (" + where +
                              "): pass a model file (--model, or the node's model parameter), or a configuration "
                              "name for random weights");
   }

@@ -19,6 +19,11 @@ void reuse_freed_memory();
 // Hands the freed heap back to the system now (between benchmark cases of different sizes).
 void release_freed_memory();
 
+// How many threads an at::parallel_for of `items` independent items runs on when called from our own code.
+// at::parallel_for is a header template that is parallel only in translation units compiled with OpenMP where
+// libtorch's ATen uses it (CMake's MLG_STEREO_OPENMP); without, every kernel of ours runs on one core.
+int kernel_threads(int items = 64);
+
 // Both of the above, once per process for the allocator; what every command and matcher calls.
 int configure_cpu_runtime(int threads);
 

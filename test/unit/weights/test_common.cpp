@@ -1,6 +1,9 @@
 // The small rules every tool shares (common/): list splitting, device and precision names.
 #include <fstream>
 #include <string>
+#include <thread>
+
+#include <ATen/Parallel.h>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -9,6 +12,7 @@
 #include "../test_support.hpp"
 #include "mlg_stereo/common/compute_options.hpp"
 #include "mlg_stereo/common/cpu_autocast.hpp"
+#include "mlg_stereo/common/cpu_threads.hpp"
 #include "mlg_stereo/common/split_list.hpp"
 
 namespace mlg_stereo {
@@ -22,6 +26,21 @@ TEST(SplitList, DropsEmptyItems) {
   EXPECT_EQ(split_list("", ','), Strings{});
   EXPECT_EQ(split_list("/x/models:/y", ':'), (Strings{"/x/models", "/y"}));
   EXPECT_EQ(split_list("one", ':'), Strings{"one"});
+}
+
+// Our kernels split their rows with at::parallel_for, a header template that runs everything on the calling
+// thread unless our own code is compiled with OpenMP (as libtorch's ATen): a build that drops the flag passes
+// every accuracy test and halves the kernels' speed on two cores.
+TEST(CpuThreads, OurKernelsRunOnLibtorchsThreadCount) {
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "one core: nothing to split";
+  const int before = at::get_num_threads();
+  set_cpu_threads(2);
+  EXPECT_EQ(at::get_num_threads(), 2);
+  EXPECT_EQ(kernel_threads(64), 2) << "at::parallel_for in our code ran on one thread: built without OpenMP?";
+  EXPECT_EQ(kernel_threads(1), 1);  // one item is never split
+  set_cpu_threads(1);
+  EXPECT_EQ(kernel_threads(64), 1);
+  set_cpu_threads(before);
 }
 
 TEST(ComputeOptions, DeviceNames) {
