@@ -6,8 +6,9 @@
 #include <stdexcept>
 #include <string>
 
-#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "mlg_stereo/common/parallel_rows.hpp"
 
 namespace mlg_stereo {
 namespace {
@@ -83,8 +84,8 @@ void band_match_costs(const std::vector<uint64_t>& cl, const std::vector<uint64_
                       int W, int H, std::vector<uint8_t>& cost) {
   const int L = band.lanes;
   cost.assign(static_cast<size_t>(W) * H * L, kUnusedLaneCost);
-  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-    for (int y = rows.start; y < rows.end; ++y) {
+  parallel_rows(H, [&](int begin, int end) {
+    for (int y = begin; y < end; ++y) {
       const size_t p = static_cast<size_t>(y) * W;
       match_costs_row(&cl[p], &cr[p], &band.low[p], &band.count[p], W, L, &cost[p * L]);
     }
@@ -163,12 +164,12 @@ template <int L>
 const std::vector<int16_t>& sgm_lanes(const std::vector<uint8_t>& cost, const detail::Band& band, int W, int H,
                                       const GuidedRefinementOptions& o, Workspace& ws) {
   const size_t n = static_cast<size_t>(W) * H * L;
-  const int groups = std::clamp(cv::getNumThreads(), 1, 8);
+  const int groups = std::clamp(at::get_num_threads(), 1, 8);
   auto& sums = ws.sums;
   sums.resize(groups);
   for (auto& s : sums) s.assign(n, 0);
-  cv::parallel_for_(cv::Range(0, groups), [&](const cv::Range& r) {
-    for (int g = r.start; g < r.end; ++g) {
+  parallel_rows(groups, [&](int begin, int end) {
+    for (int g = begin; g < end; ++g) {
       for (int dir = g; dir < 8; dir += groups) {
         add_path<L>(cost, band, W, H, kDirections[dir][0], kDirections[dir][1], o, sums[g]);
       }
@@ -242,8 +243,8 @@ std::vector<uint64_t> census_7x7(const cv::Mat& grey) {
   // the 48 neighbours is one pass over the row, which the compiler vectorises.
   cv::Mat padded;
   cv::copyMakeBorder(grey, padded, 3, 3, 3, 3, cv::BORDER_REPLICATE);
-  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-    for (int y = rows.start; y < rows.end; ++y) census_row(padded, y, W, &out[static_cast<size_t>(y) * W]);
+  parallel_rows(H, [&](int begin, int end) {
+    for (int y = begin; y < end; ++y) census_row(padded, y, W, &out[static_cast<size_t>(y) * W]);
   });
   return out;
 }
@@ -333,8 +334,8 @@ GuidedRefinement refine_in_band(const cv::Mat& left, const cv::Mat& right, const
   CensusViews own;
   const CensusViews& c = census_or_own("refine_in_band", left, right, census, own);
   const auto& S = aggregated_costs(c.left, c.right, band, W, H, options);
-  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {  // rows are independent
-    for (int y = rows.start; y < rows.end; ++y) {
+  parallel_rows(H, [&](int begin, int end) {  // rows are independent
+    for (int y = begin; y < end; ++y) {
       float* d = out.disparity.ptr<float>(y);
       uint8_t* m = out.refined.ptr<uint8_t>(y);
       for (int x = 0; x < W; ++x) {

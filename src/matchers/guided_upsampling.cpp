@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "mlg_stereo/common/cpu_isa.hpp"
+#include "mlg_stereo/common/parallel_rows.hpp"
 
 #if MLG_AVX2_KERNELS
 #include <immintrin.h>
@@ -309,9 +309,9 @@ GuidedUpsampling guided_upsample(const cv::Mat& disparity, const cv::Mat& confid
   out.disparity.create(guide.size(), CV_32FC1);
   if (!confidence.empty()) out.confidence.create(guide.size(), CV_32FC1);
   const RowUpsampler row(disparity, confidence, guide_small, guide, o, out);
-  // Rows are independent: OpenCV's thread pool shares them out (the node's frame is otherwise idle here).
-  cv::parallel_for_(cv::Range(0, guide.rows), [&](const cv::Range& rows) {
-    for (int y = rows.start; y < rows.end; ++y) row(y);
+  // Rows are independent: libtorch's threads share them out (the node's frame is otherwise idle here).
+  parallel_rows(guide.rows, [&](int begin, int end) {
+    for (int y = begin; y < end; ++y) row(y);
   });
   return out;
 }
