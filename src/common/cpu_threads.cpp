@@ -13,6 +13,8 @@
 #include <malloc.h>
 #endif
 
+#include "mlg_stereo/common/parallel_rows.hpp"
+
 namespace mlg_stereo {
 
 int set_cpu_threads(int threads) {
@@ -38,8 +40,8 @@ void release_freed_memory() {
 }
 
 int kernel_threads(int items) {
-  std::atomic<int> chunks{0};  // at::parallel_for gives each thread of the team one chunk at most
-  at::parallel_for(0, items, 1, [&](int64_t, int64_t) { ++chunks; });
+  std::atomic<int> chunks{0};  // each thread of the team gets one range at most
+  parallel_rows(items, [&](int, int) { ++chunks; });
   return chunks.load();
 }
 

@@ -13,7 +13,8 @@ namespace mlg_stereo {
 // paths in two groups, both on it), while libtorch's threads are the ones that just spun in the network.
 template <class Body>
 void parallel_rows(int count, const Body& body) {
-  at::parallel_for(0, count, 1, [&](int64_t begin, int64_t end) { body(static_cast<int>(begin), static_cast<int>(end)); });
+  at::parallel_for(0, count, 1,
+                   [&](int64_t begin, int64_t end) { body(static_cast<int>(begin), static_cast<int>(end)); });
 }
 
 }  // namespace mlg_stereo
