@@ -8,9 +8,9 @@
 namespace mlg_stereo {
 
 // Calls body(begin, end) on consecutive ranges of [0, count) that cover it, one per thread of libtorch's team.
-// Not cv::parallel_for_: OpenCV's TBB workers sleep between the network's stages and wake late, so a short
-// stage split into few items often ran whole on the calling thread (perf: the band refinement's eight SGM
-// paths in two groups, both on it), while libtorch's threads are the ones that just spun in the network.
+// Not cv::parallel_for_: OpenCV's TBB workers then compete for the cores with libtorch's OpenMP threads, which
+// spin after each of the network's parallel regions (band refinement 10.4 against 7.8 ms at the live settings,
+// docs/performance.md); libtorch's threads are the ones that just ran the network.
 template <class Body>
 void parallel_rows(int count, const Body& body) {
   at::parallel_for(0, count, 1,
