@@ -2,7 +2,9 @@
 """Plays a folder of stereo frames (MiddEval3 layout: FRAME/im0.png, im1.png, disp0GT.pfm, as
 `mlg_stereo scenes --frames N` writes them) to a running stereo_depth node at a given rate, as a camera
 driver would, and reports what came back on <camera>/disparity: output rate, latency (arrival of the output
-minus the input stamp, which is the publication time) and bad-2 against the ground truth (holes as errors).
+minus the input stamp, which is the publication time) and bad-2 against the ground truth (holes as errors),
+over every ground-truth pixel and over those whose match lies inside the right image (the node leaves the others
+without disparity; `mlg_stereo stream` scores its guess there).
 
 usage: stream_ros.py ROOT [--rate 10] [--camera stereo] [--fx 500] [--baseline 0.12] [--settle 15]
 (scripts/stream_ros.sh starts the node with stereo_depth.launch and runs this.)
@@ -104,21 +106,27 @@ def main():
     with lock:
         outs = sorted((k, v) for k, v in received.items() if k in sent)
     latencies = [1000.0 * (arrival - k * 1e-9) for k, (arrival, _) in outs]
-    bad2 = []
+    bad2, bad2_inside = [], []
     for k, (_, msg) in outs:
         gt = truth[sent[k]]
         if gt is None:
             continue
         d = np.frombuffer(msg.image.data, dtype=np.float32).reshape(msg.image.height, msg.image.width)
         known = np.isfinite(gt)
-        err = np.abs(d - gt)
-        bad2.append(100.0 * np.mean(~(err[known] <= 2.0)))  # NaN (hole) counts as an error
-    print('frames sent %d at %.1f Hz, outputs %d: %.2f Hz; latency p50 %.0f / p90 %.0f / max %.0f ms; bad-2 mean %s' % (
-        len(pairs), a.rate, len(outs), len(outs) / duration,
-        np.percentile(latencies, 50) if latencies else float('nan'),
-        np.percentile(latencies, 90) if latencies else float('nan'),
-        max(latencies) if latencies else float('nan'),
-        ('%.2f %%' % np.mean(bad2)) if bad2 else '-'))
+        bad = ~(np.abs(d - gt) <= 2.0)  # a hole (NaN, or the message's invalid value) counts as an error
+        bad2.append(100.0 * np.mean(bad[known]))
+        # The node leaves pixels whose match lies outside the right image (x - d < 0) without disparity (docs/ros.md,
+        # Geometry); `mlg_stereo stream` and `eval` score the matcher's guess there. This figure leaves them out.
+        inside = known & (np.arange(gt.shape[1])[None, :] - np.where(known, gt, 0.0) >= 0.0)
+        bad2_inside.append(100.0 * np.mean(bad[inside]) if inside.any() else float('nan'))
+    print('frames sent %d at %.1f Hz, outputs %d: %.2f Hz; latency p50 %.0f / p90 %.0f / max %.0f ms; bad-2 mean %s'
+          ' (%s where the match lies inside the right image)' % (
+              len(pairs), a.rate, len(outs), len(outs) / duration,
+              np.percentile(latencies, 50) if latencies else float('nan'),
+              np.percentile(latencies, 90) if latencies else float('nan'),
+              max(latencies) if latencies else float('nan'),
+              ('%.2f %%' % np.mean(bad2)) if bad2 else '-',
+              ('%.2f %%' % np.nanmean(bad2_inside)) if bad2 else '-'))
     with lock:
         if stages:
             print('node stages, ms (running means of its diagnostics): ' +
