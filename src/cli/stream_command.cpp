@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -71,7 +72,9 @@ std::string usage() {
          "latency from arrival to result (p50, p90, max), warm starts, iterations, and per-frame accuracy: bad-2 and\n"
          "EPE over ground-truth pixels (holes as errors), or the photometric error without ground truth; the\n"
          "first and last tenth of the processed frames show drift. --alone compares each frame with the same frame\n"
-         "matched cold on its own.\n\noptions:\n" +
+         "matched cold on its own. After the table, each stage's mean time over the outputs, named as the node's\n"
+         "diagnostics name them (`latency <stage> (ms)`), to compare a stage in process with the same one through ROS.\n"
+         "\noptions:\n" +
          parser().help();
 }
 
@@ -146,6 +149,7 @@ struct Output {
   double last_update_px = NAN;  // the last iteration's mean update (input px), when convergence was measured
   cv::Mat disparity;
   double bad_2 = NAN, epe = NAN, photometric = NAN, bad_2_alone = NAN;
+  std::map<std::string, double> stage_ms;  // the matcher's stages, named as in the node's diagnostics
 };
 
 struct Played {
@@ -187,6 +191,7 @@ Played play(StereoMatcher& matcher, StereoStream& stream, const std::vector<Ster
     o.iterations = step.match.result.iterations_used;
     if (step.match.result.last_update_px >= 0) o.last_update_px = step.match.result.last_update_px;
     o.disparity = step.match.result.disparity;
+    o.stage_ms = step.match.result.stage_ms;
     played.outputs.push_back(std::move(o));
     next = newest + 1;
   }
@@ -282,6 +287,27 @@ std::string summary_row(const std::string& name, size_t frames, const Played& p,
   return row.str();
 }
 
+// Each stage's mean over the outputs, in the form of the node's diagnostics (`latency <stage> (ms)`), so that a
+// stage in process compares with the same stage through ROS. "match" is the sum of the "match/" stages.
+std::string stage_line(const std::string& name, const std::vector<Output>& outputs) {
+  std::map<std::string, std::pair<double, size_t>> sums;
+  for (const auto& o : outputs) {
+    for (const auto& [stage, ms] : o.stage_ms) {
+      auto& [sum, n] = sums[stage];
+      sum += ms;
+      ++n;
+    }
+  }
+  std::ostringstream line;
+  line << name << " stages, ms (means over its " << outputs.size() << " outputs):";
+  const char* separator = " ";
+  for (const auto& [stage, sum_n] : sums) {
+    line << separator << stage << " " << fixed(sum_n.first / static_cast<double>(sum_n.second), 2);
+    separator = ", ";
+  }
+  return line.str() + "\n";
+}
+
 void write_frames_csv(const fs::path& path, const Played& p) {
   std::ofstream csv(path);
   csv << "frame,latency_ms,match_ms,warm,cold_reason,iterations,last_update_px,bad_2,epe,photometric_error,bad_2_alone\n";
@@ -303,6 +329,7 @@ int run(const StreamSettings& s) {
      << "| backend | frames | outputs | rate Hz | latency p50 / p90 / max ms | warm % | iterations | "
      << (truth ? "bad-2 %" : "photometric error") << " | bad-2 alone % | worst ratio to alone (> 1.1) | first / last tenth |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::string stages;  // after the table
   for (const auto& backend : s.backends) {
     StreamSettings run = s;  // what this backend gets
     if (!s.scale_given && backend != "mlg") run.options.input_scale = kAutomaticScale;
@@ -318,11 +345,13 @@ int run(const StreamSettings& s) {
     Played played = play(*matcher, stream, frames, run);
     score_outputs(*matcher, frames, run, run.alone && backend != "sgbm", played.outputs);
     md << summary_row(backend, frames.size(), played, truth);
+    stages += "\n" + stage_line(backend, played.outputs);
     if (!s.out.empty()) {
       fs::create_directories(s.out);
       write_frames_csv(fs::path(s.out) / (backend + "_frames.csv"), played);
     }
   }
+  md << stages;
   std::cout << md.str();
   if (!s.out.empty()) std::ofstream(fs::path(s.out) / "summary.md") << md.str();
   return 0;

@@ -4,6 +4,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -78,6 +80,49 @@ TEST_F(StreamCli, StreamPlaysAtTheRateDropsWhatItCannotTakeAndScoresEachOutput) 
   ASSERT_EQ(cold.code, 0) << cold.output;
   for (const auto& row : lines_of(out + "_cold/mlg_frames.csv"))
     EXPECT_EQ(row.find(",1,\"\","), std::string::npos) << row;
+}
+
+// The stage means printed after the table add up to the matcher's time a frame (the frames' match_ms in the
+// csv): each stage counted once, none left out; "match" is the sum of the network's "match/" stages.
+TEST_F(StreamCli, StreamPrintsEachStagesMeanAndTheyAddUpToTheMatchersTime) {
+  ASSERT_EQ(scenes_.code, 0) << scenes_.output;
+  const auto out = (dir_ / "stages").string();
+  const auto r = run_cli("stream --root " + sequence() + " --backend mlg --config tiny --rate 5 --scale 1 "
+                         "--max-disp 32 --iters 1 --limit 4 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto at = r.output.find("mlg stages, ms (means over its ");
+  ASSERT_NE(at, std::string::npos) << r.output;
+  std::istringstream line(r.output.substr(r.output.find(':', at) + 1, r.output.find('\n', at) - r.output.find(':', at) - 1));
+  std::map<std::string, double> stages;
+  for (std::string item; std::getline(line, item, ',');) {
+    std::istringstream kv(item);
+    std::string name;
+    double ms = -1;
+    kv >> name >> ms;
+    ASSERT_GE(ms, 0.0) << item;
+    stages[name] = ms;
+  }
+  for (const char* stage : {"match", "match/backbone_windows", "match/local_cost_volume", "match/lgru_iterations"})
+    EXPECT_EQ(stages.count(stage), 1u) << stage << " in " << r.output;
+  double network = 0, all = 0;
+  for (const auto& [name, ms] : stages) {
+    if (name.rfind("match/", 0) == 0) network += ms;
+    if (name != "match") all += ms;
+  }
+  EXPECT_NEAR(network, stages["match"], 0.05 * stages["match"] + 0.1);
+  double match_ms = 0;
+  const auto rows = lines_of(out + "/mlg_frames.csv");
+  ASSERT_GE(rows.size(), 2u);
+  for (size_t i = 1; i < rows.size(); ++i) {
+    std::istringstream row(rows[i]);
+    std::string frame, latency, match;
+    std::getline(row, frame, ',');
+    std::getline(row, latency, ',');
+    std::getline(row, match, ',');
+    match_ms += std::stod(match) / static_cast<double>(rows.size() - 1);
+  }
+  EXPECT_LE(all, 1.02 * match_ms + 0.5) << "stages counted twice";
+  EXPECT_GE(all, 0.8 * match_ms) << "stages left out";
 }
 
 // Every command's --help lists its options (stream's once printed only its description).
