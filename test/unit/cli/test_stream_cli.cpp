@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "cli_test_support.hpp"
+#include "mlg_stereo/common/split_list.hpp"
 
 namespace {
 
@@ -92,9 +93,9 @@ TEST_F(StreamCli, StreamPrintsEachStagesMeanAndTheyAddUpToTheMatchersTime) {
   ASSERT_EQ(r.code, 0) << r.output;
   const auto at = r.output.find("mlg stages, ms (means over its ");
   ASSERT_NE(at, std::string::npos) << r.output;
-  std::istringstream line(r.output.substr(r.output.find(':', at) + 1, r.output.find('\n', at) - r.output.find(':', at) - 1));
+  const auto colon = r.output.find(':', at);
   std::map<std::string, double> stages;
-  for (std::string item; std::getline(line, item, ',');) {
+  for (const auto& item : mlg_stereo::split_list(r.output.substr(colon + 1, r.output.find('\n', at) - colon - 1), ',')) {
     std::istringstream kv(item);
     std::string name;
     double ms = -1;
@@ -113,14 +114,8 @@ TEST_F(StreamCli, StreamPrintsEachStagesMeanAndTheyAddUpToTheMatchersTime) {
   double match_ms = 0;
   const auto rows = lines_of(out + "/mlg_frames.csv");
   ASSERT_GE(rows.size(), 2u);
-  for (size_t i = 1; i < rows.size(); ++i) {
-    std::istringstream row(rows[i]);
-    std::string frame, latency, match;
-    std::getline(row, frame, ',');
-    std::getline(row, latency, ',');
-    std::getline(row, match, ',');
-    match_ms += std::stod(match) / static_cast<double>(rows.size() - 1);
-  }
+  for (size_t i = 1; i < rows.size(); ++i)  // frame,latency_ms,match_ms,...
+    match_ms += std::stod(mlg_stereo::split_list(rows[i], ',').at(2)) / static_cast<double>(rows.size() - 1);
   EXPECT_LE(all, 1.02 * match_ms + 0.5) << "stages counted twice";
   EXPECT_GE(all, 0.8 * match_ms) << "stages left out";
 }
